@@ -1,0 +1,79 @@
+cmake_minimum_required(VERSION 3.22)
+project(simbelief VERSION 0.1.0 DESCRIPTION "SimBelief meta-RL, header-only C++20" LANGUAGES CXX)
+
+set(SIMBELIEF_TOP_LEVEL OFF)
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(SIMBELIEF_TOP_LEVEL ON)
+endif()
+
+option(SIMBELIEF_BUILD_TESTS "Build the doctest suite" ${SIMBELIEF_TOP_LEVEL})
+option(SIMBELIEF_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${SIMBELIEF_TOP_LEVEL})
+option(SIMBELIEF_BUILD_EXAMPLES "Build the examples" ${SIMBELIEF_TOP_LEVEL})
+option(SIMBELIEF_WITH_MUJOCO "MuJoCo task suites (Cheetah-Vel-Sparse, Walker-Rand-Params)" OFF)
+option(SIMBELIEF_WITH_BULLET "Bullet task suites (Panda-Reach, Panda-Push, Panda-Pick-And-Place)" OFF)
+option(SIMBELIEF_WERROR "Treat warnings as errors in our own targets" OFF)
+option(SIMBELIEF_NATIVE "Compile our own targets with -march=native (never applied to consumers)" ON)
+
+if(SIMBELIEF_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_library(simbelief INTERFACE)
+add_library(simbelief::simbelief ALIAS simbelief)
+target_include_directories(simbelief INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(simbelief INTERFACE cxx_std_20)
+target_link_libraries(simbelief INTERFACE Eigen3::Eigen)
+
+if(SIMBELIEF_WITH_MUJOCO)
+  message(FATAL_ERROR "SIMBELIEF_WITH_MUJOCO: the MuJoCo adapter is not implemented yet (see the MuJoCo issue); "
+                      "configure with -DSIMBELIEF_WITH_MUJOCO=OFF")
+endif()
+if(SIMBELIEF_WITH_BULLET)
+  message(FATAL_ERROR "SIMBELIEF_WITH_BULLET: the Bullet adapter is not implemented yet (see the Panda issue); "
+                      "configure with -DSIMBELIEF_WITH_BULLET=OFF")
+endif()
+
+# Flags for the project's own test, benchmark and example targets only; never put on the INTERFACE target.
+function(simbelief_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -fconcepts-diagnostics-depth=2)
+  if(SIMBELIEF_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(SIMBELIEF_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+    # GCC 12's own AVX-512 intrinsic headers trip -W(maybe-)uninitialized inside Eigen's GEMM kernels
+    # (GCC PR 105593, fixed in GCC 13); the warning is about the compiler's headers, not our code.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      # Its -Warray-bounds likewise flags the dead AVX-512 packet path of small fixed-size copies.
+      target_compile_options(${target} PRIVATE -Wno-uninitialized -Wno-maybe-uninitialized -Wno-array-bounds)
+    endif()
+  endif()
+endfunction()
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS simbelief EXPORT simbeliefTargets)
+install(DIRECTORY include/simbelief DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT simbeliefTargets NAMESPACE simbelief:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/simbelief)
+configure_package_config_file(cmake/simbeliefConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/simbeliefConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/simbelief)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/simbeliefConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/simbeliefConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/simbeliefConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/simbelief)
+
+if(SIMBELIEF_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SIMBELIEF_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(SIMBELIEF_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()

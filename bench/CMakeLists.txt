@@ -1,0 +1,14 @@
+find_package(benchmark REQUIRED)
+
+# simbelief_add_benchmark(name): builds bench_<name>.cpp into bench_<name> (Eigen's benchmarks/ style).
+function(simbelief_add_benchmark name)
+  add_executable(bench_${name} bench_${name}.cpp)
+  target_link_libraries(bench_${name} PRIVATE simbelief::simbelief benchmark::benchmark)
+  target_compile_definitions(bench_${name} PRIVATE NDEBUG)
+  simbelief_target_options(bench_${name})
+endfunction()
+
+simbelief_add_benchmark(peak)
+simbelief_add_benchmark(mlp)
+simbelief_add_benchmark(gru)
+simbelief_add_benchmark(sac_update)

@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief Basic types: Index, Rng, Matrix<S>, Vector<S>, ConstMatrixRef<S>, Dims.
+///
+/// Layout rule used everywhere in simbelief: **one sample per column**. A batch of B observations of
+/// dimension d is a d x B matrix; a row vector of B values (rewards, log-probs) is a 1 x B matrix.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <random>
+
+namespace simbelief {
+
+using Index = Eigen::Index;
+/// The only source of randomness. Passed by reference; nothing in the library seeds itself.
+using Rng = std::mt19937_64;
+
+template <class S>
+using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+template <class S>
+using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+template <class S>
+using RowVector = Eigen::Matrix<S, 1, Eigen::Dynamic>;
+template <class S>
+using ConstMatrixRef = Eigen::Ref<const Matrix<S>>;
+template <class S>
+using MatrixRef = Eigen::Ref<Matrix<S>>;
+
+/// Dimensions supplied by a parent component to its children.
+struct Dims {
+  Index obs = 0;  ///< observation (network input) dimension
+  Index act = 0;  ///< action dimension
+};
+
+}  // namespace simbelief

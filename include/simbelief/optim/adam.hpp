@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief BasicAdam<S>: Adam with PyTorch's update rule and coupled (L2) weight decay.
+#pragma once
+#include <simbelief/core/error.hpp>
+#include <simbelief/core/types.hpp>
+
+#include <cmath>
+#include <cstdint>
+
+namespace simbelief {
+
+/// Adam hyperparameters (PyTorch defaults). Declared at namespace scope so `= {}` defaults work in
+/// non-template classes.
+struct AdamConfig {
+  double lr = 3e-4;            ///< learning rate, > 0 (the reference's encoder/invdyn/g rate)
+  double beta1 = 0.9;          ///< first-moment decay, in [0, 1)
+  double beta2 = 0.999;        ///< second-moment decay, in [0, 1)
+  double eps = 1e-8;           ///< added to sqrt(v_hat), > 0
+  double weight_decay = 0.0;   ///< coupled L2 (g += wd * theta, PyTorch Adam, not AdamW), >= 0
+};
+
+/// Adam (Kingma & Ba, 2015) exactly as torch.optim.Adam computes it:
+/// m <- b1 m + (1-b1) g;  v <- b2 v + (1-b2) g^2;  theta <- theta - lr/(1-b1^t) * m / (sqrt(v)/sqrt(1-b2^t) + eps).
+/// @code{.bib} @inproceedings{kingma2015adam, title={Adam: A Method for Stochastic Optimization}, year={2015}} @endcode
+/// @tparam S float or double
+/// @throws ConfigError on an invalid AdamConfig
+template <class S>
+class BasicAdam {
+ public:
+  using Scalar = S;
+  using Config = AdamConfig;
+
+  BasicAdam() = default;
+  BasicAdam(Index num_parameters, AdamConfig config) : config_(config) {
+    constexpr const char* where = "Adam::Config";
+    detail::require(detail::finite_positive(config.lr), where, "lr", "must be finite and > 0", config.lr);
+    detail::require(config.beta1 >= 0 && config.beta1 < 1, where, "beta1", "must be in [0, 1)", config.beta1);
+    detail::require(config.beta2 >= 0 && config.beta2 < 1, where, "beta2", "must be in [0, 1)", config.beta2);
+    detail::require(detail::finite_positive(config.eps), where, "eps", "must be finite and > 0", config.eps);
+    detail::require(config.weight_decay >= 0 && std::isfinite(config.weight_decay), where, "weight_decay",
+                    "must be finite and >= 0", config.weight_decay);
+    m_ = Vector<S>::Zero(num_parameters);
+    v_ = Vector<S>::Zero(num_parameters);
+  }
+
+  /// One Adam step on `parameters` with `gradients` (same size as at construction). No allocation.
+  void step(Vector<S>& parameters, const Vector<S>& gradients) {
+    SIMBELIEF_ASSERT(parameters.size() == m_.size() && gradients.size() == m_.size(), "Adam: size mismatch");
+    ++steps_;
+    const S b1 = S(config_.beta1), b2 = S(config_.beta2);
+    const double bias1 = 1.0 - std::pow(config_.beta1, double(steps_));
+    const double bias2 = 1.0 - std::pow(config_.beta2, double(steps_));
+    const S step_size = S(config_.lr / bias1);
+    const S inv_sqrt_bias2 = S(1.0 / std::sqrt(bias2));
+    const S eps = S(config_.eps);
+    const S wd = S(config_.weight_decay);
+    S* p = parameters.data();
+    const S* g = gradients.data();
+    S* m = m_.data();
+    S* v = v_.data();
+    const Index n = m_.size();
+    for (Index i = 0; i < n; ++i) {
+      const S gi = wd != S(0) ? g[i] + wd * p[i] : g[i];
+      m[i] += (S(1) - b1) * (gi - m[i]);
+      v[i] = b2 * v[i] + (S(1) - b2) * gi * gi;
+      p[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bias2 + eps);
+    }
+  }
+
+  const AdamConfig& config() const noexcept { return config_; }
+  std::int64_t steps() const noexcept { return steps_; }
+  const Vector<S>& first_moment() const noexcept { return m_; }
+  const Vector<S>& second_moment() const noexcept { return v_; }
+
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("steps", steps_);
+    ar("m", m_);
+    ar("v", v_);
+  }
+
+ private:
+  AdamConfig config_{};
+  Vector<S> m_, v_;
+  std::int64_t steps_ = 0;
+};
+
+using Adam = BasicAdam<float>;
+using Adamd = BasicAdam<double>;
+
+}  // namespace simbelief

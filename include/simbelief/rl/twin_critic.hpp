@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief TwinCritic<Net>: two Q-networks Q_i([x, a]) and their Polyak-averaged targets.
+#pragma once
+#include <simbelief/core/concepts.hpp>
+#include <simbelief/core/error.hpp>
+#include <simbelief/nn/parameters.hpp>
+
+#include <utility>
+
+namespace simbelief {
+
+/// Twin critics (Fujimoto et al. 2018, as used by SAC): Q1, Q2 on the concatenation [x; a].
+/// The targets hold parameters only: to evaluate a target, its parameter vector is swapped into the
+/// online network (an O(1) pointer swap), `predict` runs, and it is swapped back. This relies on the
+/// Module rule that views into `parameters()` are never cached.
+/// @tparam Net models Module (e.g. MLP) with output dimension 1
+template <Module Net>
+class TwinCritic {
+ public:
+  using Scalar = typename Net::Scalar;
+  using S = Scalar;
+  struct Config {
+    typename Net::Config net{};  ///< both critics' network Config (reference: rlkit init, last layer 3e-3)
+  };
+
+  TwinCritic(Dims dims, Config config, Rng& rng)
+      : config_(config), obs_dim_(dims.obs), act_dim_(dims.act),
+        q1_(make_net(dims, config.net, rng)), q2_(make_net(dims, config.net, rng)),
+        target1_(q1_.parameters()), target2_(q2_.parameters()) {}
+
+  /// [Q1; Q2](obs, act), 2 x B, caching for backward.
+  const Matrix<S>& forward(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
+    concat(obs, act, input_);
+    q_.resize(2, obs.cols());
+    q_.row(0) = q1_.forward(input_);
+    q_.row(1) = q2_.forward(input_);
+    return q_;
+  }
+
+  /// Accumulates both critics' parameter gradients from dL/dQ (2 x B).
+  void backward(ConstMatrixRef<S> dq) {
+    split_rows(dq);
+    backward_parameters(q1_, dq1_);
+    backward_parameters(q2_, dq2_);
+  }
+
+  /// dL/d(act) (A x B) through both critics, without parameter gradients.
+  const Matrix<S>& backward_action(ConstMatrixRef<S> dq) {
+    split_rows(dq);
+    d_input_ = backward_input(q1_, dq1_);
+    d_input_ += backward_input(q2_, dq2_);
+    d_act_ = d_input_.bottomRows(act_dim_);
+    return d_act_;
+  }
+  /// dL/d(obs) from the last backward_action.
+  auto obs_gradient() const { return d_input_.topRows(obs_dim_); }
+
+  /// min(Q1'(obs, act), Q2'(obs, act)) of the target parameters, 1 x B, no caching.
+  const Matrix<S>& min_target_q(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
+    concat(obs, act, target_input_);
+    min_q_.resize(1, obs.cols());
+    std::swap(q1_.parameters(), target1_);
+    min_q_ = predict(q1_, target_input_);
+    std::swap(q1_.parameters(), target1_);
+    std::swap(q2_.parameters(), target2_);
+    min_q_ = min_q_.cwiseMin(predict(q2_, target_input_));
+    std::swap(q2_.parameters(), target2_);
+    return min_q_;
+  }
+
+  /// theta'_i <- (1 - tau) theta'_i + tau theta_i.
+  void soft_update(S tau) {
+    simbelief::soft_update(target1_, q1_.parameters(), tau);
+    simbelief::soft_update(target2_, q2_.parameters(), tau);
+  }
+
+  void zero_grad() {
+    q1_.zero_grad();
+    q2_.zero_grad();
+  }
+  Vector<S>& parameters(int i) { return i == 0 ? q1_.parameters() : q2_.parameters(); }
+  Vector<S>& gradients(int i) { return i == 0 ? q1_.gradients() : q2_.gradients(); }
+  Vector<S>& target_parameters(int i) { return i == 0 ? target1_ : target2_; }
+  Net& net(int i) { return i == 0 ? q1_ : q2_; }
+  const Config& config() const noexcept { return config_; }
+
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("q1", q1_.parameters());
+    ar("q2", q2_.parameters());
+    ar("target1", target1_);
+    ar("target2", target2_);
+  }
+
+ private:
+  static Net make_net(Dims dims, typename Net::Config net_config, Rng& rng) {
+    detail::require(dims.obs > 0, "TwinCritic", "dims.obs", "must be > 0", dims.obs);
+    detail::require(dims.act > 0, "TwinCritic", "dims.act", "must be > 0", dims.act);
+    Net net(dims.obs + dims.act, 1, std::move(net_config), rng);
+    return net;
+  }
+  void concat(ConstMatrixRef<S> obs, ConstMatrixRef<S> act, Matrix<S>& out) const {
+    SIMBELIEF_ASSERT(obs.rows() == obs_dim_ && act.rows() == act_dim_ && obs.cols() == act.cols(),
+                     "TwinCritic: input shapes");
+    out.resize(obs_dim_ + act_dim_, obs.cols());
+    out.topRows(obs_dim_) = obs;
+    out.bottomRows(act_dim_) = act;
+  }
+  // Rows of a column-major 2 x B matrix are strided; copying them into contiguous 1 x B buffers
+  // avoids the temporary an Eigen::Ref would otherwise allocate.
+  void split_rows(ConstMatrixRef<S> dq) {
+    dq1_.resize(1, dq.cols());
+    dq2_.resize(1, dq.cols());
+    dq1_ = dq.row(0);
+    dq2_ = dq.row(1);
+  }
+  static const Matrix<S>& predict(Net& net, const Matrix<S>& x) {
+    if constexpr (requires { net.predict(x); }) return net.predict(x);
+    else return net.forward(x);
+  }
+  static void backward_parameters(Net& net, const Matrix<S>& dq) {
+    if constexpr (requires { net.backward_parameters(dq); }) net.backward_parameters(dq);
+    else net.backward(dq);
+  }
+  const Matrix<S>& backward_input(Net& net, const Matrix<S>& dq) {
+    if constexpr (requires { net.backward_input(dq); }) {
+      return net.backward_input(dq);
+    } else {
+      // Without a frozen-input path, run the full backward and restore the parameter gradients.
+      saved_grads_ = net.gradients();
+      const Matrix<S>& dx = net.backward(dq);
+      net.gradients() = saved_grads_;
+      return dx;
+    }
+  }
+
+  Config config_;
+  Index obs_dim_, act_dim_;
+  Net q1_, q2_;
+  Vector<S> target1_, target2_;
+  Matrix<S> input_, target_input_, q_, min_q_, d_input_, d_act_, dq1_, dq2_;
+  Vector<S> saved_grads_;
+};
+
+}  // namespace simbelief

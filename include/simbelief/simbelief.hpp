@@ -1,0 +1,38 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief The one door: includes every public simbelief header (adapters excluded).
+#pragma once
+
+#include <simbelief/version.hpp>
+
+#include <simbelief/core/concepts.hpp>
+#include <simbelief/core/error.hpp>
+#include <simbelief/core/math.hpp>
+#include <simbelief/core/random.hpp>
+#include <simbelief/core/serialization.hpp>
+#include <simbelief/core/types.hpp>
+
+#include <simbelief/nn/activation.hpp>
+#include <simbelief/nn/batch_norm.hpp>
+#include <simbelief/nn/gru.hpp>
+#include <simbelief/nn/init.hpp>
+#include <simbelief/nn/layer_norm.hpp>
+#include <simbelief/nn/linear.hpp>
+#include <simbelief/nn/mlp.hpp>
+#include <simbelief/nn/parameters.hpp>
+
+#include <simbelief/optim/adam.hpp>
+
+#include <simbelief/distributions/diagonal_gaussian.hpp>
+#include <simbelief/distributions/gaussian_mixture.hpp>
+#include <simbelief/distributions/tanh_gaussian.hpp>
+
+#include <simbelief/rl/replay_buffer.hpp>
+#include <simbelief/rl/sac.hpp>
+#include <simbelief/rl/tanh_gaussian_policy.hpp>
+#include <simbelief/rl/twin_critic.hpp>
+
+#include <simbelief/env/bamdp_wrapper.hpp>
+#include <simbelief/env/environment.hpp>
+#include <simbelief/env/point_robot.hpp>
+#include <simbelief/env/task_split.hpp>

@@ -1,0 +1,44 @@
+find_package(doctest REQUIRED)
+
+# One runner, a few translation units (one per include folder) to keep 2-core builds short.
+add_executable(simbelief_tests
+  main.cpp
+  core/test_core.cpp
+  nn/test_mlp.cpp
+  nn/test_gru.cpp
+  nn/test_norm.cpp
+  optim/test_adam.cpp
+  distributions/test_distributions.cpp
+  rl/test_sac.cpp
+  env/test_point_robot.cpp
+  env/test_bamdp_wrapper.cpp)
+target_include_directories(simbelief_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest)
+simbelief_target_options(simbelief_tests)
+
+# Unit tests (everything but the learning and slow suites), the seeded learning smoke tests, and
+# long learning runs (label "slow", excluded from the default run and from CI).
+add_test(NAME unit COMMAND simbelief_tests --test-suite-exclude=learning,slow)
+add_test(NAME learning COMMAND simbelief_tests --test-suite=learning)
+add_test(NAME slow COMMAND simbelief_tests --test-suite=slow)
+set_tests_properties(learning PROPERTIES LABELS learning TIMEOUT 600)
+set_tests_properties(slow PROPERTIES LABELS slow)
+
+# Self-containment: every public header compiles alone (one generated TU per header).
+file(GLOB_RECURSE SIMBELIEF_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
+     ${PROJECT_SOURCE_DIR}/include/simbelief/*.hpp)
+set(compile_sources "")
+foreach(header IN LISTS SIMBELIEF_PUBLIC_HEADERS)
+  if(header MATCHES "/detail/" OR header MATCHES "/adapters/")
+    continue()
+  endif()
+  string(REPLACE "/" "_" stem ${header})
+  string(REPLACE ".hpp" ".cpp" stem ${stem})
+  set(tu ${CMAKE_CURRENT_BINARY_DIR}/compile/${stem})
+  file(WRITE ${tu}.tmp "#include <${header}>\n#include <${header}>\n")
+  configure_file(${tu}.tmp ${tu} COPYONLY)
+  list(APPEND compile_sources ${tu})
+endforeach()
+add_library(simbelief_header_compile OBJECT ${compile_sources})
+target_link_libraries(simbelief_header_compile PRIVATE simbelief::simbelief)
+simbelief_target_options(simbelief_header_compile)

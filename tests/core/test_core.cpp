@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: MIT
+// core/: concepts (positive and negative), serialization, random streams, math kernels, and the
+// Config validation of every component (each error names class, field and value).
+#include <doctest/doctest.h>
+#include <simbelief/simbelief.hpp>
+
+#include <functional>
+#include <sstream>
+#include <string>
+
+namespace sb = simbelief;
+
+namespace core_test {
+struct NotAModule {
+  using Scalar = float;
+  struct Config {};
+};
+struct MissingBackward {
+  using Scalar = float;
+  struct Config {};
+  MissingBackward(sb::Index, sb::Index, Config, sb::Rng&) {}
+  const sb::Matrix<float>& forward(sb::ConstMatrixRef<float>);
+  void zero_grad();
+  sb::Index input_dim() const;
+  sb::Index output_dim() const;
+  sb::Vector<float>& parameters();
+  sb::Vector<float>& gradients();
+};
+// The smallest user module (docs/concepts.md shows the same skeleton).
+struct MinimalModule {
+  using Scalar = double;
+  struct Config {};
+  MinimalModule(sb::Index, sb::Index, Config, sb::Rng&) {}
+  const sb::Matrix<double>& forward(sb::ConstMatrixRef<double>) { return y; }
+  const sb::Matrix<double>& backward(sb::ConstMatrixRef<double>) { return y; }
+  void zero_grad() {}
+  sb::Index input_dim() const { return 1; }
+  sb::Index output_dim() const { return 1; }
+  sb::Vector<double>& parameters() { return p; }
+  sb::Vector<double>& gradients() { return p; }
+  sb::Matrix<double> y;
+  sb::Vector<double> p;
+};
+
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const sb::ConfigError& e) {
+    return e.what();
+  }
+  return "<no ConfigError>";
+}
+}  // namespace core_test
+
+using namespace core_test;
+
+TEST_CASE("concepts: library types model their concepts, others do not") {
+  static_assert(sb::Module<sb::MLP> && sb::Module<sb::MLPd> && sb::Module<sb::Linear>);
+  static_assert(sb::Module<MinimalModule>);
+  static_assert(!sb::Module<NotAModule>);
+  static_assert(!sb::Module<MissingBackward>);
+  static_assert(!sb::Module<int>);
+  static_assert(!sb::RecurrentModule<sb::MLP>);
+  static_assert(sb::RecurrentModule<sb::GRU> && sb::RecurrentModule<sb::GRUd>);
+  static_assert(!sb::Module<sb::GRU>);
+  static_assert(sb::StochasticPolicy<sb::TanhGaussianPolicy<sb::MLP>>);
+  static_assert(!sb::StochasticPolicy<sb::MLP>);
+  static_assert(sb::TwinQFunction<sb::TwinCritic<sb::MLP>>);
+  static_assert(!sb::TwinQFunction<sb::TanhGaussianPolicy<sb::MLP>>);
+  static_assert(sb::Environment<sb::PointRobot>);
+  static_assert(sb::Environment<sb::BamdpWrapper<sb::PointRobot>>);
+  static_assert(!sb::Environment<sb::MLP>);
+  static_assert(sb::TaskDistribution<sb::PointRobotTasks>);
+  static_assert(!sb::TaskDistribution<sb::PointRobot>);
+  static_assert(sb::Checkpointable<sb::MLP, sb::OutputArchive>);
+  CHECK(std::string(sb::version()) == "0.1.0");
+}
+
+TEST_CASE("random: library samplers are reproducible and have the right moments") {
+  sb::Rng a(5), b(5);
+  for (int i = 0; i < 100; ++i) CHECK(sb::standard_normal(a) == sb::standard_normal(b));
+  sb::Rng rng(11);
+  Eigen::VectorXd x(200000);
+  sb::fill_standard_normal(x, rng);
+  CHECK(std::abs(x.mean()) < 0.01);
+  CHECK(std::abs((x.array() - x.mean()).square().mean() - 1.0) < 0.01);
+  double lo = 1, hi = 0;
+  for (int i = 0; i < 10000; ++i) {
+    const double u = sb::uniform01(rng);
+    lo = std::min(lo, u);
+    hi = std::max(hi, u);
+  }
+  CHECK(lo >= 0.0);
+  CHECK(hi < 1.0);
+  int counts[3] = {0, 0, 0};
+  for (int i = 0; i < 30000; ++i) ++counts[sb::uniform_index(rng, 3)];
+  for (int c : counts) CHECK(std::abs(c - 10000) < 400);
+}
+
+TEST_CASE("math: Huber (beta = 1) hand values, spec §9 item 5") {
+  CHECK(sb::huber(0.5) == doctest::Approx(0.125));
+  CHECK(sb::huber(2.0) == doctest::Approx(1.5));
+  CHECK(sb::huber(-1.0) == doctest::Approx(0.5));
+  CHECK(sb::huber_derivative(0.5) == doctest::Approx(0.5));
+  CHECK(sb::huber_derivative(-3.0) == doctest::Approx(-1.0));
+  CHECK(sb::sigmoid(0.0) == doctest::Approx(0.5));
+  CHECK(sb::log_sum_exp(1000.0, 1000.0) == doctest::Approx(1000.0 + std::log(2.0)));
+}
+
+TEST_CASE("serialization: round trip, and truncated, renamed or reshaped input is rejected intact") {
+  sb::Rng rng(3);
+  sb::MLP net(4, 2, {.hidden = {8}}, rng);
+  sb::Adam adam(net.parameters().size(), {});
+  net.gradients().setConstant(0.5f);
+  adam.step(net.parameters(), net.gradients());
+  std::stringstream ss;
+  {
+    sb::OutputArchive out(ss);
+    out("net", net);
+    out("adam", adam);
+    out("counter", std::int64_t(42));
+  }
+  const std::string bytes = ss.str();
+  sb::Rng rng2(99);
+  sb::MLP other(4, 2, {.hidden = {8}}, rng2);
+  sb::Adam other_adam(other.parameters().size(), {});
+  std::int64_t counter = 0;
+  {
+    std::stringstream in(bytes);
+    sb::InputArchive ar(in);
+    ar("net", other);
+    ar("adam", other_adam);
+    ar("counter", counter);
+  }
+  CHECK(other.parameters() == net.parameters());
+  CHECK(other_adam.first_moment() == adam.first_moment());
+  CHECK(other_adam.second_moment() == adam.second_moment());
+  CHECK(other_adam.steps() == 1);
+  CHECK(counter == 42);
+
+  SUBCASE("truncated stream") {
+    sb::MLP victim(4, 2, {.hidden = {8}}, rng2);
+    const sb::Vector<float> before = victim.parameters();
+    std::stringstream in(bytes.substr(0, 100));  // cuts inside the parameter payload
+    sb::InputArchive ar(in);
+    CHECK_THROWS_AS(ar("net", victim), sb::SerializationError);
+    CHECK(victim.parameters() == before);  // nothing half-written
+  }
+  SUBCASE("wrong name") {
+    std::stringstream in(bytes);
+    sb::InputArchive ar(in);
+    sb::MLP victim(4, 2, {.hidden = {8}}, rng2);
+    try {
+      ar("policy", victim);
+      FAIL("expected SerializationError");
+    } catch (const sb::SerializationError& e) {
+      CHECK(std::string(e.what()).find("'policy'") != std::string::npos);
+    }
+  }
+  SUBCASE("shape mismatch") {
+    std::stringstream in(bytes);
+    sb::InputArchive ar(in);
+    sb::MLP wider(4, 2, {.hidden = {9}}, rng2);
+    CHECK_THROWS_AS(ar("net", wider), sb::SerializationError);
+  }
+  SUBCASE("corrupt name length") {
+    std::string bad = bytes;
+    bad[0] = '\x7f';
+    bad[1] = '\x7f';
+    std::stringstream in(bad);
+    sb::InputArchive ar(in);
+    sb::MLP victim(4, 2, {.hidden = {8}}, rng2);
+    CHECK_THROWS_AS(ar("net", victim), sb::SerializationError);
+  }
+}
+
+TEST_CASE("config: invalid fields throw ConfigError naming class, field and value") {
+  sb::Rng rng(1);
+  using Agent = sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>;
+  const sb::Dims dims{.obs = 3, .act = 2};
+  struct Case {
+    std::string expected;
+    std::function<void()> make;
+  };
+  const Case cases[] = {
+      {"SAC::Config: tau must be in (0, 1], got 1.5", [&] { Agent(dims, {.tau = 1.5}, rng); }},
+      {"SAC::Config: gamma must be in [0, 1], got -0.1", [&] { Agent(dims, {.gamma = -0.1}, rng); }},
+      {"SAC::Config: alpha must be finite and > 0, got 0", [&] { Agent(dims, {.alpha = 0}, rng); }},
+      {"SAC::Config: grad_clip_value must be finite and >= 0 (0 = off), got -1",
+       [&] { Agent(dims, {.grad_clip_value = -1}, rng); }},
+      {"SAC: dims.act must be > 0, got 0", [&] { Agent({.obs = 3, .act = 0}, {}, rng); }},
+      {"Adam::Config: lr must be finite and > 0, got -0.001", [&] { sb::Adam(3, {.lr = -1e-3}); }},
+      {"Adam::Config: beta1 must be in [0, 1), got 1", [&] { sb::Adam(3, {.beta1 = 1.0}); }},
+      {"Adam::Config: eps must be finite and > 0, got 0", [&] { sb::Adam(3, {.eps = 0}); }},
+      {"Adam::Config: weight_decay must be finite and >= 0, got -1", [&] { sb::Adam(3, {.weight_decay = -1}); }},
+      {"BasicMLP::Config: hidden widths must be > 0, got 0", [&] { sb::MLP(3, 1, {.hidden = {16, 0}}, rng); }},
+      {"BasicMLP: in must be > 0, got 0", [&] { sb::MLP(0, 1, {}, rng); }},
+      {"BasicMLP::Config: last_layer_init must be finite and >= 0, got -0.5",
+       [&] { sb::MLP(2, 1, {.last_layer_init = -0.5}, rng); }},
+      {"BasicLinear: out must be > 0, got -2", [&] { sb::Linear(2, -2, {}, rng); }},
+      {"ReplayBuffer: capacity must be > 0, got 0", [&] { sb::ReplayBuffer(2, 2, 0); }},
+      {"TanhGaussianPolicy: dims.obs must be > 0, got 0",
+       [&] { sb::TanhGaussianPolicy<sb::MLP>({.obs = 0, .act = 2}, {}, rng); }},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.expected);
+    CHECK(error_of(c.make) == c.expected);
+  }
+}

@@ -1,0 +1,175 @@
+// SPDX-License-Identifier: MIT
+// nn/linear.hpp, nn/mlp.hpp, nn/activation.hpp, nn/init.hpp, nn/parameters.hpp.
+#include <doctest/doctest.h>
+#include <simbelief/nn/linear.hpp>
+#include <simbelief/nn/mlp.hpp>
+#include <simbelief/nn/parameters.hpp>
+
+#include "support/allocation_counter.hpp"
+#include "support/gradcheck.hpp"
+
+namespace sb = simbelief;
+using sb::test::check_gradient;
+
+namespace mlp_test {
+// L = sum(C .* f(x)) for a fixed random C: a generic scalar loss whose dL/dy is C.
+template <class Net>
+double linear_functional(Net& net, const Eigen::MatrixXd& x, const Eigen::MatrixXd& c) {
+  return (net.predict(x).array() * c.array()).sum();
+}
+
+template <class Net>
+void check_module_gradients(Net& net, Eigen::MatrixXd x, sb::Rng& rng) {
+  Eigen::MatrixXd c(net.output_dim(), x.cols());
+  sb::fill_standard_normal(c, rng);
+  net.zero_grad();
+  net.forward(x);
+  const Eigen::MatrixXd dx = net.backward(c);
+  const Eigen::VectorXd dtheta = net.gradients();
+  auto loss = [&] { return linear_functional(net, x, c); };
+  const auto input = check_gradient(loss, sb::test::flat(x), Eigen::Map<const Eigen::VectorXd>(dx.data(), dx.size()));
+  CHECK(input.relative_error < 1e-6);
+  const auto params = check_gradient(loss, net.parameters(), dtheta);
+  CHECK(params.relative_error < 1e-6);
+}
+}  // namespace mlp_test
+
+TEST_CASE("Linear: gradients of inputs and parameters for every activation (double)") {
+  for (sb::Activation act : {sb::Activation::identity, sb::Activation::relu, sb::Activation::elu,
+                             sb::Activation::tanh, sb::Activation::sigmoid}) {
+    CAPTURE(sb::activation_name(act));
+    sb::Rng rng(17);
+    sb::Lineard layer(5, 4, {.activation = act}, rng);
+    Eigen::MatrixXd x(5, 7);
+    sb::fill_standard_normal(x, rng);
+    mlp_test::check_module_gradients(layer, x, rng);
+  }
+}
+
+TEST_CASE("activations: hand values (ELU(-1), spec §9 item 9) and derivatives from outputs") {
+  Eigen::ArrayXd y(3);
+  y << -1.0, 0.0, 2.0;
+  sb::apply_activation(sb::Activation::elu, y);
+  CHECK(y[0] == doctest::Approx(-0.632121).epsilon(1e-6));
+  CHECK(y[2] == doctest::Approx(2.0));
+  Eigen::ArrayXd z(2);
+  z << 0.0, 1.0;
+  sb::apply_activation(sb::Activation::sigmoid, z);
+  CHECK(z[0] == doctest::Approx(0.5));
+  CHECK(z[1] == doctest::Approx(0.731059).epsilon(1e-6));
+}
+
+TEST_CASE("MLP: gradients through hidden layers, both hidden activations, output tanh (double)") {
+  for (sb::Activation hidden : {sb::Activation::relu, sb::Activation::elu, sb::Activation::tanh}) {
+    CAPTURE(sb::activation_name(hidden));
+    sb::Rng rng(23);
+    sb::MLPd net(6, 3, {.hidden = {8, 5}, .hidden_activation = hidden, .output_activation = sb::Activation::tanh}, rng);
+    Eigen::MatrixXd x(6, 9);
+    sb::fill_standard_normal(x, rng);
+    mlp_test::check_module_gradients(net, x, rng);
+  }
+}
+
+TEST_CASE_TEMPLATE("MLP: predict equals forward; backward_input and backward_parameters split backward", S, float, double) {
+  sb::Rng rng(5);
+  sb::BasicMLP<S> net(4, 2, {.hidden = {16, 16}}, rng);
+  sb::Matrix<S> x(4, 10), dy(2, 10);
+  sb::fill_standard_normal(x, rng);
+  sb::fill_standard_normal(dy, rng);
+  const sb::Matrix<S> y = net.forward(x);
+  CHECK(net.predict(x) == y);
+  net.zero_grad();
+  const sb::Matrix<S> dx = net.backward(dy);
+  const sb::Vector<S> g = net.gradients();
+  net.zero_grad();
+  const sb::Matrix<S> dx_only = net.backward_input(dy);
+  CHECK(dx_only == dx);
+  CHECK(net.gradients().isZero());
+  net.backward_parameters(dy);
+  CHECK(net.gradients() == g);
+  net.backward(dy);  // accumulates
+  CHECK(net.gradients().isApprox(S(2) * g));
+}
+
+TEST_CASE("MLP: copies are deep and the parameter vector may be swapped in") {
+  sb::Rng rng(8);
+  sb::MLP a(3, 2, {.hidden = {4}}, rng);
+  sb::MLP b = a;
+  b.parameters().setConstant(0.25f);
+  CHECK(a.parameters() != b.parameters());
+  sb::Matrix<float> x = sb::Matrix<float>::Random(3, 5);
+  const sb::Matrix<float> ya = a.predict(x);
+  sb::Vector<float> other = b.parameters();
+  std::swap(a.parameters(), other);
+  CHECK(a.predict(x) == b.predict(x));
+  std::swap(a.parameters(), other);
+  CHECK(a.predict(x) == ya);
+}
+
+TEST_CASE("MLP: no allocation after the first call on a batch shape") {
+  sb::Rng rng(2);
+  sb::MLP net(23, 2, {.hidden = {128, 128}}, rng);
+  sb::Matrix<float> x = sb::Matrix<float>::Random(23, 256), dy = sb::Matrix<float>::Random(2, 256);
+  net.forward(x);
+  net.backward(dy);
+  net.predict(x);
+  net.backward_input(dy);
+  sb::test::AllocationScope scope;
+  for (int i = 0; i < 3; ++i) {
+    net.forward(x);
+    net.backward(dy);
+    net.backward_input(dy);
+    net.backward_parameters(dy);
+    net.predict(x);
+  }
+  CHECK(scope.count() == 0);
+}
+
+TEST_CASE("init: rlkit ranges (spec §9 item 14), torch default, orthogonal") {
+  sb::Rng rng(4);
+  sb::MLP critic(25, 1, {.hidden = {128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3}, rng);
+  const float hidden_bound = 1.0f / std::sqrt(128.0f);
+  CHECK(critic.weight_view(0).cwiseAbs().maxCoeff() <= hidden_bound);
+  CHECK(critic.weight_view(0).cwiseAbs().maxCoeff() > 0.9f * hidden_bound);  // fills the range
+  CHECK((critic.bias_view(0).array() == 0.1f).all());
+  CHECK(critic.weight_view(2).cwiseAbs().maxCoeff() <= 3e-3f);
+  CHECK(critic.bias_view(2).cwiseAbs().maxCoeff() <= 3e-3f);
+  sb::MLP policy(23, 4, {.hidden = {128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3}, rng);
+  CHECK(policy.weight_view(2).cwiseAbs().maxCoeff() <= 1e-3f);
+  sb::MLP torch_default(40, 64, {.hidden = {}}, rng);
+  const float b = 1.0f / std::sqrt(40.0f);
+  CHECK(torch_default.weight_view(0).cwiseAbs().maxCoeff() <= b);
+  CHECK(torch_default.bias_view(0).cwiseAbs().maxCoeff() <= b);
+  CHECK(torch_default.weight_view(0).cwiseAbs().maxCoeff() > 0.9f * b);
+  Eigen::MatrixXd tall(384, 40), wide(6, 20);
+  sb::init_orthogonal(tall, rng);
+  sb::init_orthogonal(wide, rng);
+  CHECK((tall.transpose() * tall).isApprox(Eigen::MatrixXd::Identity(40, 40), 1e-10));
+  CHECK((wide * wide.transpose()).isApprox(Eigen::MatrixXd::Identity(6, 6), 1e-10));
+}
+
+TEST_CASE("parameters: Polyak (spec §9 item 13) and gradient clipping (item 15)") {
+  sb::Vector<double> target = sb::Vector<double>::Ones(3), source = sb::Vector<double>::Zero(3);
+  sb::soft_update(target, source, 0.005);
+  CHECK(target[0] == doctest::Approx(0.995));
+  for (int k = 1; k < 10; ++k) sb::soft_update(target, source, 0.005);
+  CHECK(target[1] == doctest::Approx(std::pow(0.995, 10)));
+  const sb::Vector<double> sevens = sb::Vector<double>::Constant(3, 7.0);
+  sb::soft_update(target, sevens, 1.0);
+  CHECK(target == sb::Vector<double>::Constant(3, 7.0));
+  sb::Vector<double> g(3);
+  g << 25.0, -30.0, 4.0;
+  sb::clip_by_value(g, 18.0);
+  CHECK(g[0] == 18.0);
+  CHECK(g[1] == -18.0);
+  CHECK(g[2] == 4.0);
+  sb::Vector<double> h(2);
+  h << 3.0, 4.0;
+  CHECK(sb::clip_by_global_norm(h, 1.0) == doctest::Approx(5.0));
+  CHECK(h[0] == doctest::Approx(0.6).epsilon(1e-6));
+  CHECK(h[1] == doctest::Approx(0.8).epsilon(1e-6));
+  sb::Vector<double> small(2);
+  small << 0.3, 0.4;
+  sb::clip_by_global_norm(small, 1.0);
+  CHECK(small[0] == 0.3);  // below the limit: untouched
+}

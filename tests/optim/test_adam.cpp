@@ -1,0 +1,53 @@
+// SPDX-License-Identifier: MIT
+// optim/adam.hpp: Adam's update against the closed form of its first steps.
+#include <doctest/doctest.h>
+#include <simbelief/optim/adam.hpp>
+
+#include <cmath>
+
+namespace sb = simbelief;
+
+TEST_CASE_TEMPLATE("Adam: first step moves every parameter by lr against the gradient sign", S, float, double) {
+  sb::BasicAdam<S> adam(3, {.lr = 0.1});
+  sb::Vector<S> p(3), g(3);
+  p << S(1), S(-2), S(0.5);
+  g << S(0.3), S(-4), S(0);
+  adam.step(p, g);
+  // t = 1: m_hat = g, v_hat = g^2, so the step is lr * g / (|g| + eps) = lr * sign(g).
+  CHECK(double(p[0]) == doctest::Approx(0.9).epsilon(1e-5));
+  CHECK(double(p[1]) == doctest::Approx(-1.9).epsilon(1e-5));
+  CHECK(double(p[2]) == doctest::Approx(0.5));
+  CHECK(adam.steps() == 1);
+}
+
+TEST_CASE("Adam: two steps against the hand-computed PyTorch recurrence, with coupled weight decay") {
+  const double lr = 0.01, b1 = 0.9, b2 = 0.999, eps = 1e-8, wd = 0.1;
+  sb::Adamd adam(1, {.lr = lr, .beta1 = b1, .beta2 = b2, .eps = eps, .weight_decay = wd});
+  sb::Vector<double> p(1), g(1);
+  p << 2.0;
+  double theta = 2.0, m = 0, v = 0;
+  const double grads[2] = {0.5, -1.5};
+  for (int t = 1; t <= 2; ++t) {
+    g << grads[t - 1];
+    adam.step(p, g);
+    const double gt = grads[t - 1] + wd * theta;
+    m = b1 * m + (1 - b1) * gt;
+    v = b2 * v + (1 - b2) * gt * gt;
+    theta -= lr / (1 - std::pow(b1, t)) * m / (std::sqrt(v) / std::sqrt(1 - std::pow(b2, t)) + eps);
+    CHECK(p[0] == doctest::Approx(theta).epsilon(1e-12));
+  }
+  CHECK(adam.first_moment()[0] == doctest::Approx(m));
+  CHECK(adam.second_moment()[0] == doctest::Approx(v));
+}
+
+TEST_CASE("Adam: minimises a quadratic") {
+  sb::Adamd adam(2, {.lr = 0.05});
+  sb::Vector<double> p(2), g(2);
+  p << 3.0, -2.0;
+  for (int i = 0; i < 2000; ++i) {
+    g << 2 * (p[0] - 1.0), 2 * (p[1] + 0.5);
+    adam.step(p, g);
+  }
+  CHECK(p[0] == doctest::Approx(1.0).epsilon(1e-3));
+  CHECK(p[1] == doctest::Approx(-0.5).epsilon(1e-3));
+}
