@@ -12,10 +12,10 @@ namespace sb = simbelief;
 using Agent = sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>;
 
 namespace {
-// FLOPs our update performs: dense layers only. Critic step: pi(x') and both target Qs forward,
-// both Qs forward + weight gradients + input gradients from layer 2 on. Actor step: pi forward,
-// both Qs forward + input gradients all the way down (critics frozen), pi forward-size backward
-// twice (weights and inputs).
+// FLOPs our update performs (dense layers only), counted as the code runs them. Critic step: pi(x')
+// and both target Qs forward; both Qs forward, weight gradients, input gradients from layer 2 on.
+// Actor step: pi forward; both Qs forward and input gradients (critics frozen) down to layer 2 plus
+// only the action rows of layer 1; pi weight gradients and input gradients from layer 2 on.
 double sac_update_flops(sb::Index obs, sb::Index act, const std::vector<sb::Index>& hidden, sb::Index rows) {
   auto layers = [&](sb::Index in, sb::Index out) {
     std::vector<std::pair<double, double>> l;
@@ -28,7 +28,9 @@ double sac_update_flops(sb::Index obs, sb::Index act, const std::vector<sb::Inde
   auto fwd = [&](const auto& net) { double f = 0; for (auto [i, o] : net) f += 2 * i * o; return f * double(rows); };
   auto first = [&](const auto& net) { return 2 * net.front().first * net.front().second * double(rows); };
   const double critic_step = fwd(pi) + 2 * fwd(q) + 2 * (fwd(q) + fwd(q) + (fwd(q) - first(q)));
-  const double actor_step = fwd(pi) + 2 * (fwd(q) + fwd(q)) + (fwd(pi) + fwd(pi));
+  const double action_rows_of_first = 2 * double(act) * q.front().second * double(rows);
+  const double actor_step =
+      fwd(pi) + 2 * (fwd(q) + (fwd(q) - first(q) + action_rows_of_first)) + (fwd(pi) + (fwd(pi) - first(pi)));
   return critic_step + actor_step;
 }
 

@@ -3,6 +3,7 @@
 /// @brief Private kernels shared by BasicLinear and BasicMLP: y = act(W x + b) and its backward.
 #pragma once
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/gemm.hpp>
 #include <simbelief/nn/activation.hpp>
 
 namespace simbelief::detail {
@@ -17,15 +18,13 @@ template <class S, class DX>
 void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::MatrixBase<DX>& x, Activation act,
                    Matrix<S>& y) {
   y.resize(weight.rows(), x.cols());
-  y.noalias() = weight * x;
   const Eigen::Map<const Vector<S>> b(bias, weight.rows());
-  // One pass per column: bias add and activation fused while the column is hot in cache.
-  for (Index j = 0; j < y.cols(); ++j) {
-    Eigen::Map<Vector<S>> col(y.col(j).data(), y.rows());
-    col += b;
-    Eigen::ArrayWrapper<Eigen::Map<Vector<S>>> a(col);
-    apply_activation(act, a);
-  }
+  // Start from the broadcast bias and accumulate the product: saves the zero-fill Eigen does for
+  // `=` and a separate bias pass.
+  y.colwise() = b;
+  gemm_accumulate(y, weight, x);
+  Eigen::ArrayWrapper<Matrix<S>> a(y);
+  apply_activation(act, a);
 }
 
 /// Backward of dense_forward. `dz` holds dL/dy on entry and dL/dz (pre-activation) on exit.
@@ -37,10 +36,19 @@ void dense_backward_parameters(Matrix<S>& dz, const Matrix<S>& y, const Eigen::M
   multiply_activation_derivative(act, dza, y.array());
   if (weight_grad != nullptr) {
     MutableMap<S> dw(weight_grad, dz.rows(), x.rows());
-    dw.noalias() += dz * x.transpose();
+    gemm_accumulate(dw, dz, x.transpose());
     Eigen::Map<Vector<S>> db(bias_grad, dz.rows());
     db.noalias() += dz.rowwise().sum();
   }
 }
 
+}  // namespace simbelief::detail
+
+namespace simbelief::detail {
+/// dx = W^T dz (heap-free; see gemm.hpp).
+template <class S>
+void dense_backward_input(const ConstMap<S>& weight, const Matrix<S>& dz, Matrix<S>& dx) {
+  dx.resize(weight.cols(), dz.cols());
+  gemm_assign(dx, weight.transpose(), dz);
+}
 }  // namespace simbelief::detail

@@ -7,6 +7,7 @@
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/gemm.hpp>
 #include <simbelief/nn/init.hpp>
 
 #include <Eigen/Core>
@@ -16,44 +17,7 @@
 
 namespace simbelief {
 
-namespace detail {
-/// dst += lhs * rhs without touching the heap. Eigen's GEMM packs both operands into scratch panels
-/// and takes them from the heap as soon as one exceeds EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by
-/// default: a 384 x 128 float weight already does), so the product is cut into blocks whose packed
-/// panels stay under that limit. Each block is an ordinary Eigen product; the blocks only regroup
-/// the sums. Deterministic: equal shapes take equal paths, so equal inputs give bitwise-equal results.
-template <class Dst, class Lhs, class Rhs>
-void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs,
-                     const Eigen::MatrixBase<Rhs>& rhs) {
-  using S = typename Dst::Scalar;
-  const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
-  if (m == 0 || n == 0 || k == 0) return;
-  constexpr Index cap = Index(EIGEN_STACK_ALLOCATION_LIMIT / sizeof(S));  // elements per packed panel
-  if constexpr (cap < 256) {
-    dst.noalias() += lhs * rhs;  // stack scratch disabled by the user: nothing to gain by blocking
-  } else {
-    const Index kc = std::min<Index>(k, cap / 128);  // 256 floats or 128 doubles deep
-    const Index mc = std::min<Index>(m, cap / kc), nc = std::min<Index>(n, cap / kc);
-    for (Index j = 0; j < n; j += nc) {
-      const Index nb = std::min(nc, n - j);
-      for (Index p = 0; p < k; p += kc) {
-        const Index kb = std::min(kc, k - p);
-        for (Index i = 0; i < m; i += mc) {
-          const Index mb = std::min(mc, m - i);
-          dst.block(i, j, mb, nb).noalias() += lhs.block(i, p, mb, kb) * rhs.block(p, j, kb, nb);
-        }
-      }
-    }
-  }
-}
 
-/// dst = lhs * rhs without touching the heap (dst already has the right shape); see gemm_accumulate.
-template <class Dst, class Lhs, class Rhs>
-void gemm_assign(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs, const Eigen::MatrixBase<Rhs>& rhs) {
-  dst.setZero();
-  gemm_accumulate(dst, lhs, rhs);
-}
-}  // namespace detail
 
 /// How BasicGRU initialises its parameters.
 enum class GRUInit {

@@ -52,8 +52,7 @@ class BasicLinear {
     dz_ = dy;
     detail::dense_backward_parameters<S>(dz_, output_, input_, config_.activation, grads_.data(),
                                          grads_.data() + out_ * in_);
-    dx_.resize(in_, dy.cols());
-    dx_.noalias() = weight().transpose() * dz_;
+    detail::dense_backward_input<S>(weight(), dz_, dx_);
     return dx_;
   }
 

@@ -87,6 +87,17 @@ class BasicMLP {
   const Matrix<S>& backward(ConstMatrixRef<S> dy) { return run_backward(dy, true, true); }
   /// dL/dx only; parameter gradients untouched.
   const Matrix<S>& backward_input(ConstMatrixRef<S> dy) { return run_backward(dy, false, true); }
+  /// Rows [row_begin, row_begin + row_count) of dL/dx only (e.g. the action rows of a critic's
+  /// input), without parameter gradients; the first layer's product shrinks to those rows.
+  const Matrix<S>& backward_input_rows(ConstMatrixRef<S> dy, Index row_begin, Index row_count) {
+    SIMBELIEF_ASSERT(row_begin >= 0 && row_count > 0 && row_begin + row_count <= input_dim(),
+                     "BasicMLP::backward_input_rows: row range");
+    run_backward(dy, false, false);
+    const detail::ConstMap<S> w0 = weight(0);
+    input_rows_.resize(row_count, dy.cols());
+    detail::gemm_assign(input_rows_, w0.middleCols(row_begin, row_count).transpose(), deltas_[1]);
+    return input_rows_;
+  }
   /// Parameter gradients only (skips the first layer's input gradient).
   void backward_parameters(ConstMatrixRef<S> dy) { run_backward(dy, true, false); }
 
@@ -131,8 +142,7 @@ class BasicMLP {
       S* gb = parameter_grads ? gw + dims_[l + 1] * dims_[l] : nullptr;
       detail::dense_backward_parameters<S>(deltas_[l + 1], acts_[l + 1], acts_[l], activation(l), gw, gb);
       if (l > 0 || input_grad) {
-        deltas_[l].resize(dims_[l], dy.cols());
-        deltas_[l].noalias() = weight(l).transpose() * deltas_[l + 1];
+        detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l]);
       }
     }
     return deltas_[0];
@@ -150,6 +160,7 @@ class BasicMLP {
   std::vector<Index> dims_, offsets_;
   Vector<S> params_, grads_;
   std::vector<Matrix<S>> acts_, preds_, deltas_;
+  Matrix<S> input_rows_;
 };
 
 using MLP = BasicMLP<float>;

@@ -55,17 +55,15 @@ class BasicAdam {
     const S inv_sqrt_bias2 = S(1.0 / std::sqrt(bias2));
     const S eps = S(config_.eps);
     const S wd = S(config_.weight_decay);
-    S* p = parameters.data();
-    const S* g = gradients.data();
-    S* m = m_.data();
-    S* v = v_.data();
-    const Index n = m_.size();
-    for (Index i = 0; i < n; ++i) {
-      const S gi = wd != S(0) ? g[i] + wd * p[i] : g[i];
-      m[i] += (S(1) - b1) * (gi - m[i]);
-      v[i] = b2 * v[i] + (S(1) - b2) * gi * gi;
-      p[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bias2 + eps);
+    // Whole-array expressions so Eigen vectorises each pass (sqrt and division included).
+    if (wd != S(0)) {
+      m_.array() += (S(1) - b1) * (gradients.array() + wd * parameters.array() - m_.array());
+      v_.array() = b2 * v_.array() + (S(1) - b2) * (gradients.array() + wd * parameters.array()).square();
+    } else {
+      m_.array() += (S(1) - b1) * (gradients.array() - m_.array());
+      v_.array() = b2 * v_.array() + (S(1) - b2) * gradients.array().square();
     }
+    parameters.array() -= step_size * m_.array() / (v_.array().sqrt() * inv_sqrt_bias2 + eps);
   }
 
   const AdamConfig& config() const noexcept { return config_; }

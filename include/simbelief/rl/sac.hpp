@@ -90,9 +90,10 @@ class SAC {
     critic_.soft_update(S(config_.tau));
   }
 
-  /// Actor step (critics frozen) and, with auto_entropy, the alpha step. Returns dL_pi/dobs.
-  const Matrix<S>& update_actor(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats) {
-    const Matrix<S>& d_obs = actor_gradients(obs, rng, stats);
+  /// Actor step (critics frozen) and, with auto_entropy, the alpha step. With `obs_gradient`,
+  /// also computes dL_pi/dobs, available from `actor_obs_gradient()` (for beliefs trained by L_pi).
+  void update_actor(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
+    actor_gradients(obs, rng, stats, obs_gradient);
     if (config_.grad_clip_value > 0) clip_by_value(policy_.gradients(), S(config_.grad_clip_value));
     policy_optim_.step(policy_.parameters(), policy_.gradients());
     if (config_.auto_entropy) {
@@ -103,7 +104,6 @@ class SAC {
       alpha_optim_.step(log_alpha_, alpha_grad_);
       stats.finite = stats.finite && std::isfinite(double(log_alpha_[0]));
     }
-    return d_obs;
   }
 
   /// Sets the critics' gradients to dL_Q/dtheta on `batch` (no optimizer step). Draws a' from rng.
@@ -123,8 +123,9 @@ class SAC {
     stats.finite = stats.finite && std::isfinite(stats.q_loss) && std::isfinite(stats.critic_grad_norm);
   }
 
-  /// Sets the policy's gradients to dL_pi/dtheta (critics frozen; no optimizer step). Returns dL_pi/dobs.
-  const Matrix<S>& actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats) {
+  /// Sets the policy's gradients to dL_pi/dtheta (critics frozen; no optimizer step), and with
+  /// `obs_gradient` also dL_pi/dobs (see actor_obs_gradient()).
+  void actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
     const Index n = obs.cols();
     const S alpha = current_alpha();
     const PolicySample<S>& sample = policy_.sample(obs, rng);
@@ -143,11 +144,19 @@ class SAC {
     stats.log_prob_mean = double(sample.log_prob.mean());
     stats.policy_loss = double(alpha) * stats.log_prob_mean - min_q_sum / double(n);
     policy_.zero_grad();
-    const Matrix<S>& d_obs = policy_.backward(d_action, d_log_prob_);
+    if (obs_gradient) {
+      actor_obs_gradient_ = policy_.backward(d_action, d_log_prob_);
+    } else if constexpr (requires { policy_.backward_parameters(d_action, d_log_prob_); }) {
+      policy_.backward_parameters(d_action, d_log_prob_);
+    } else {
+      policy_.backward(d_action, d_log_prob_);
+    }
     stats.policy_grad_norm = double(policy_.gradients().norm());
     stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
-    return d_obs;
   }
+
+  /// dL_pi/dobs from the last actor step run with obs_gradient = true.
+  const Matrix<S>& actor_obs_gradient() const noexcept { return actor_obs_gradient_; }
 
   /// L_Q on `batch` without gradients (tests, diagnostics). Uses rng exactly as critic_gradients.
   double critic_loss(const Batch<S>& batch, Rng& rng) {
@@ -216,7 +225,7 @@ class SAC {
   BasicAdam<S> policy_optim_, critic_optim1_, critic_optim2_, alpha_optim_;
   Vector<S> log_alpha_, alpha_grad_;
   double target_entropy_ = 0;
-  Matrix<S> target_, dq_, d_log_prob_;
+  Matrix<S> target_, dq_, d_log_prob_, actor_obs_gradient_;
 };
 
 }  // namespace simbelief

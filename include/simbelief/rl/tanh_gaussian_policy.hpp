@@ -51,6 +51,17 @@ class TanhGaussianPolicy {
     return net_.backward(d_out_);
   }
 
+  /// As backward, but computes no dL/dobs (saves the first layer's input product when the
+  /// observation carries no gradient, as in plain SAC).
+  void backward_parameters(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob) {
+    squash_.backward(d_action, d_log_prob, d_mean_, d_log_std_);
+    d_out_.resize(2 * act_dim_, d_mean_.cols());
+    d_out_.topRows(act_dim_) = d_mean_;
+    d_out_.bottomRows(act_dim_) = d_log_std_;
+    if constexpr (requires { net_.backward_parameters(d_out_); }) net_.backward_parameters(d_out_);
+    else net_.backward(d_out_);
+  }
+
   /// Deterministic action tanh(mean(obs)), used in evaluation.
   const Matrix<S>& mean_action(ConstMatrixRef<S> obs) {
     const Matrix<S>& out = predict(obs);

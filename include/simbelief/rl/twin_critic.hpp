@@ -48,13 +48,25 @@ class TwinCritic {
   /// dL/d(act) (A x B) through both critics, without parameter gradients.
   const Matrix<S>& backward_action(ConstMatrixRef<S> dq) {
     split_rows(dq);
-    d_input_ = backward_input(q1_, dq1_);
-    d_input_ += backward_input(q2_, dq2_);
-    d_act_ = d_input_.bottomRows(act_dim_);
+    if constexpr (requires { q1_.backward_input_rows(dq1_, obs_dim_, act_dim_); }) {
+      // Only the action rows of the input gradient are needed: skip the observation rows.
+      d_act_ = q1_.backward_input_rows(dq1_, obs_dim_, act_dim_);
+      d_act_ += q2_.backward_input_rows(dq2_, obs_dim_, act_dim_);
+    } else {
+      d_input_ = backward_input(q1_, dq1_);
+      d_input_ += backward_input(q2_, dq2_);
+      d_act_ = d_input_.bottomRows(act_dim_);
+    }
     return d_act_;
   }
-  /// dL/d(obs) from the last backward_action.
-  auto obs_gradient() const { return d_input_.topRows(obs_dim_); }
+
+  /// dL/d[obs; act] ((obs + act) x B) through both critics, without parameter gradients.
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dq) {
+    split_rows(dq);
+    d_input_ = backward_input(q1_, dq1_);
+    d_input_ += backward_input(q2_, dq2_);
+    return d_input_;
+  }
 
   /// min(Q1'(obs, act), Q2'(obs, act)) of the target parameters, 1 x B, no caching.
   const Matrix<S>& min_target_q(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {

@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief Private: matrix products that never touch the heap.
+///
+/// Eigen's GEMM takes its packing scratch from the heap once a block exceeds
+/// EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by default), which a 128-wide layer at batch 1024 (float)
+/// or 256 (double) already does. Cutting the product into panels that fit the stack scratch keeps
+/// hot paths allocation-free; the panels are as large as Eigen's own blocking would pick at these
+/// sizes, so the speed is unchanged (measured in bench_mlp / bench_gru).
+#pragma once
+#include <simbelief/core/types.hpp>
+
+#include <algorithm>
+
+namespace simbelief {
+namespace detail {
+/// dst += lhs * rhs without touching the heap. Eigen's GEMM packs both operands into scratch panels
+/// and takes them from the heap as soon as one exceeds EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by
+/// default: a 384 x 128 float weight already does), so the product is cut into blocks whose packed
+/// panels stay under that limit. Each block is an ordinary Eigen product; the blocks only regroup
+/// the sums. Deterministic: equal shapes take equal paths, so equal inputs give bitwise-equal results.
+template <class Dst, class Lhs, class Rhs>
+void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs,
+                     const Eigen::MatrixBase<Rhs>& rhs) {
+  using S = typename Dst::Scalar;
+  const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
+  if (m == 0 || n == 0 || k == 0) return;
+  constexpr Index cap = Index(EIGEN_STACK_ALLOCATION_LIMIT / sizeof(S));  // elements per packed panel
+  if constexpr (cap < 256) {
+    dst.noalias() += lhs * rhs;  // stack scratch disabled by the user: nothing to gain by blocking
+  } else {
+    const Index kc = std::min<Index>(k, cap / 128);  // 256 floats or 128 doubles deep
+    const Index mc = std::min<Index>(m, cap / kc), nc = std::min<Index>(n, cap / kc);
+    for (Index j = 0; j < n; j += nc) {
+      const Index nb = std::min(nc, n - j);
+      for (Index p = 0; p < k; p += kc) {
+        const Index kb = std::min(kc, k - p);
+        for (Index i = 0; i < m; i += mc) {
+          const Index mb = std::min(mc, m - i);
+          dst.block(i, j, mb, nb).noalias() += lhs.block(i, p, mb, kb) * rhs.block(p, j, kb, nb);
+        }
+      }
+    }
+  }
+}
+
+/// dst = lhs * rhs without touching the heap (dst already has the right shape); see gemm_accumulate.
+template <class Dst, class Lhs, class Rhs>
+void gemm_assign(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs, const Eigen::MatrixBase<Rhs>& rhs) {
+  dst.setZero();
+  gemm_accumulate(dst, lhs, rhs);
+}
+}  // namespace detail
+}  // namespace simbelief
