@@ -17,7 +17,7 @@ import statistics
 import sys
 
 UNIT_TO_MS = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
-NAME_RE = re.compile(r"^BM_SACUpdate(Point|Cheetah)/(\d+)$")
+NAME_RE = re.compile(r"^BM_SACUpdate(Point|Cheetah)/(\d+)(?:/real_time)?$")
 
 # Known variants in display order, with a short column heading.
 VARIANTS = [

@@ -39,7 +39,7 @@ PY_SECONDS="${PY_SECONDS:-1.0}"
 PY_REPS="${PY_REPS:-5}"
 BENCH_ARGS="${BENCH_ARGS:-}"
 CPP_UNSET_CORETYPE="${CPP_UNSET_CORETYPE:-0}"
-FILTER='BM_SACUpdate(Point|Cheetah)/(256|4096)$'
+FILTER='BM_SACUpdate(Point|Cheetah)/(256|4096)(/real_time)?$'
 
 if [ ! -x "$BIN" ]; then
   echo "error: C++ benchmark not found: expected an executable at $BIN" >&2

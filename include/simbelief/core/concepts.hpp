@@ -176,4 +176,17 @@ concept TaskDistribution = requires { typename D::Environment; typename D::Task;
 template <class T, class Archive>
 concept Checkpointable = requires(T t, Archive& ar) { t.serialize(ar); };
 
+/// A component made of several modules, each with its own flat parameter and gradient vector
+/// ("blocks"), e.g. ContextEncoder, LatentDynamics. An optimizer over the component keeps one set
+/// of moments per block (BlockAdam); elementwise optimizers make this identical to one optimizer
+/// over the concatenation.
+template <class C>
+concept ParameterBlocks = requires(C c, const C cc, std::size_t i) {
+  typename C::Scalar;
+  { cc.num_parameter_blocks() } -> std::same_as<std::size_t>;
+  { c.parameters(i) } -> std::same_as<Vector<typename C::Scalar>&>;
+  { c.gradients(i) } -> std::same_as<Vector<typename C::Scalar>&>;
+  c.zero_grad();
+};
+
 }  // namespace simbelief

@@ -79,8 +79,10 @@ class SAC {
   }
 
   /// Critic step and Polyak update only (SimBelief interleaves its representation step here).
-  void update_critic(const Batch<S>& batch, Rng& rng, SACStats& stats) {
-    critic_gradients(batch, rng, stats);
+  /// With `obs_gradient`, also keeps dL_Q/dobs in critic_obs_gradient() (offset modes train a
+  /// network through the observation).
+  void update_critic(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false) {
+    critic_gradients(batch, rng, stats, obs_gradient);
     if (config_.grad_clip_value > 0) {
       clip_by_value(critic_.gradients(0), S(config_.grad_clip_value));
       clip_by_value(critic_.gradients(1), S(config_.grad_clip_value));
@@ -107,7 +109,7 @@ class SAC {
   }
 
   /// Sets the critics' gradients to dL_Q/dtheta on `batch` (no optimizer step). Draws a' from rng.
-  void critic_gradients(const Batch<S>& batch, Rng& rng, SACStats& stats) {
+  void critic_gradients(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false) {
     const Index n = batch.size();
     const Matrix<S>& q = critic_forward_with_target(batch, rng);
     dq_.resize(2, n);
@@ -118,7 +120,16 @@ class SAC {
     stats.q_mean = double(q.row(0).mean());
     dq_ *= S(2) / S(n);  // d/dQ of a mean squared error
     critic_.zero_grad();
-    critic_.backward(dq_);
+    if (obs_gradient) {
+      if constexpr (requires { critic_.backward_with_input(dq_); }) {
+        critic_obs_gradient_ = critic_.backward_with_input(dq_).topRows(dims_.obs);
+      } else {
+        critic_.backward(dq_);
+        critic_obs_gradient_ = critic_.backward_input(dq_).topRows(dims_.obs);
+      }
+    } else {
+      critic_.backward(dq_);
+    }
     stats.critic_grad_norm = std::sqrt(double(critic_.gradients(0).squaredNorm() + critic_.gradients(1).squaredNorm()));
     stats.finite = stats.finite && std::isfinite(stats.q_loss) && std::isfinite(stats.critic_grad_norm);
   }
@@ -154,6 +165,9 @@ class SAC {
     stats.policy_grad_norm = double(policy_.gradients().norm());
     stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
   }
+
+  /// dL_Q/dobs from the last critic step run with obs_gradient = true.
+  const Matrix<S>& critic_obs_gradient() const noexcept { return critic_obs_gradient_; }
 
   /// dL_pi/dobs from the last actor step run with obs_gradient = true.
   const Matrix<S>& actor_obs_gradient() const noexcept { return actor_obs_gradient_; }
@@ -225,7 +239,7 @@ class SAC {
   BasicAdam<S> policy_optim_, critic_optim1_, critic_optim2_, alpha_optim_;
   Vector<S> log_alpha_, alpha_grad_;
   double target_entropy_ = 0;
-  Matrix<S> target_, dq_, d_log_prob_, actor_obs_gradient_;
+  Matrix<S> target_, dq_, d_log_prob_, actor_obs_gradient_, critic_obs_gradient_;
 };
 
 }  // namespace simbelief

@@ -45,6 +45,14 @@ class TwinCritic {
     backward_parameters(q2_, dq2_);
   }
 
+  /// Accumulates parameter gradients like backward() and returns dL/d[obs; act] ((obs+act) x B).
+  const Matrix<S>& backward_with_input(ConstMatrixRef<S> dq) {
+    split_rows(dq);
+    d_input_ = q1_.backward(dq1_);
+    d_input_ += q2_.backward(dq2_);
+    return d_input_;
+  }
+
   /// dL/d(act) (A x B) through both critics, without parameter gradients.
   const Matrix<S>& backward_action(ConstMatrixRef<S> dq) {
     split_rows(dq);
