@@ -6,3 +6,4 @@ function(simbelief_add_example name)
 endfunction()
 
 simbelief_add_example(sac_point_robot)
+simbelief_add_example(point_robot_sparse)

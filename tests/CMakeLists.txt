@@ -7,6 +7,14 @@ add_executable(simbelief_tests
   nn/test_mlp.cpp
   nn/test_gru.cpp
   nn/test_norm.cpp
+  nn/test_batch_norm_mlp.cpp
+  belief/test_context_encoder.cpp
+  belief/test_vae.cpp
+  belief/test_bisimulation.cpp
+  belief/test_gaussian_mixture_belief.cpp
+  belief/test_bisim_belief_learner.cpp
+  model/test_latent_dynamics.cpp
+  training/test_meta_trainer.cpp
   optim/test_adam.cpp
   distributions/test_distributions.cpp
   rl/test_sac.cpp

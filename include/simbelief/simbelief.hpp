@@ -14,6 +14,7 @@
 
 #include <simbelief/nn/activation.hpp>
 #include <simbelief/nn/batch_norm.hpp>
+#include <simbelief/nn/batch_norm_mlp.hpp>
 #include <simbelief/nn/gru.hpp>
 #include <simbelief/nn/init.hpp>
 #include <simbelief/nn/layer_norm.hpp>
@@ -22,15 +23,27 @@
 #include <simbelief/nn/parameters.hpp>
 
 #include <simbelief/optim/adam.hpp>
+#include <simbelief/optim/block_adam.hpp>
 
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/distributions/gaussian_mixture.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
 
 #include <simbelief/rl/replay_buffer.hpp>
+#include <simbelief/rl/task_replay.hpp>
 #include <simbelief/rl/sac.hpp>
 #include <simbelief/rl/tanh_gaussian_policy.hpp>
 #include <simbelief/rl/twin_critic.hpp>
+
+#include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/belief/bisimulation.hpp>
+#include <simbelief/belief/context_encoder.hpp>
+#include <simbelief/belief/gaussian_mixture_belief.hpp>
+#include <simbelief/belief/vae.hpp>
+
+#include <simbelief/model/latent_dynamics.hpp>
+
+#include <simbelief/training/meta_trainer.hpp>
 
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/environment.hpp>

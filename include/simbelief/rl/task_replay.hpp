@@ -87,7 +87,7 @@ class MetaEpisodeBuffer {
   /// SequenceBatch (column t * S + s is step t of sequence s; sequences task-major).
   void sample(const std::vector<Index>& tasks, Index per_task, Rng& rng, SequenceBatch<S>& batch) const {
     const Index sequences = Index(tasks.size()) * per_task;
-    batch.resize(act_dim_, obs_dim_, steps_, sequences);
+    batch.resize({.obs = obs_dim_, .act = act_dim_}, steps_, sequences);
     Index s = 0;
     for (Index task : tasks) {
       const auto& eps = tasks_[std::size_t(task)].episodes;

@@ -1,0 +1,239 @@
+// SPDX-License-Identifier: MIT
+// Shared driver of the per-environment SimBelief examples: flag parsing, presets hook, progress
+// lines, and the output files (config.json, eval.csv, summary.json). Examples only supply the task
+// family and the presets.
+#pragma once
+#include <simbelief/simbelief.hpp>
+#include <simbelief/training/meta_trainer.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace example {
+namespace sb = simbelief;
+
+struct Options {
+  std::string preset = "fast";
+  std::uint64_t seed = 1;
+  long iterations = -1;  // -1: the preset's
+  long eval_every = -1;
+  long threads = 2;
+  std::string out;
+  std::string ablation = "none";
+  std::vector<double> ood_radii;
+  bool overwrite = false;
+};
+
+[[noreturn]] inline void fail(const std::string& program, const std::string& message) {
+  std::cerr << program << ": " << message << "\n"
+            << "usage: " << program
+            << " [--preset reference|fast] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
+               "       [--out DIR] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
+               "       [--ood-radius R]... [--overwrite]\n";
+  std::exit(2);
+}
+
+inline long parse_long(const std::string& program, const std::string& flag, const std::string& v, long lo) {
+  try {
+    std::size_t used = 0;
+    const long x = std::stol(v, &used);
+    if (used != v.size() || x < lo) throw std::invalid_argument("range");
+    return x;
+  } catch (const std::exception&) {
+    fail(program, "invalid value '" + v + "' for " + flag + " (an integer >= " + std::to_string(lo) + ")");
+  }
+}
+
+inline Options parse(int argc, char** argv, const std::string& default_out) {
+  const std::string program = std::filesystem::path(argv[0]).filename().string();
+  Options o;
+  o.out = default_out;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--overwrite") {
+      o.overwrite = true;
+      continue;
+    }
+    if (flag == "--help" || flag == "-h") fail(program, "help");
+    if (i + 1 >= argc) fail(program, "missing value after " + flag);
+    const std::string v = argv[++i];
+    if (flag == "--preset") {
+      if (v != "reference" && v != "fast") fail(program, "invalid --preset '" + v + "' (reference or fast)");
+      o.preset = v;
+    } else if (flag == "--seed") {
+      o.seed = std::uint64_t(parse_long(program, flag, v, 0));
+    } else if (flag == "--iterations") {
+      o.iterations = parse_long(program, flag, v, 1);
+    } else if (flag == "--eval-every") {
+      o.eval_every = parse_long(program, flag, v, 1);
+    } else if (flag == "--threads") {
+      o.threads = parse_long(program, flag, v, 1);
+      if (o.threads > 2) fail(program, "invalid --threads " + v + " (1 or 2)");
+    } else if (flag == "--out") {
+      o.out = v;
+    } else if (flag == "--ablation") {
+      static const char* known[] = {"none", "latent-off", "inverse-off", "no-offset", "offset-outside", "offset-inside"};
+      bool ok = false;
+      for (const char* k : known) ok = ok || v == k;
+      if (!ok) fail(program, "invalid --ablation '" + v + "'");
+      o.ablation = v;
+    } else if (flag == "--ood-radius") {
+      try {
+        std::size_t used = 0;
+        const double r = std::stod(v, &used);
+        if (used != v.size() || !(r > 0) || !std::isfinite(r)) throw std::invalid_argument("r");
+        o.ood_radii.push_back(r);
+      } catch (const std::exception&) {
+        fail(program, "invalid value '" + v + "' for --ood-radius (a positive number)");
+      }
+    } else {
+      fail(program, "unknown flag " + flag);
+    }
+  }
+  namespace fs = std::filesystem;
+  if (fs::exists(o.out) && !fs::is_empty(o.out) && !o.overwrite)
+    fail(program, "output folder '" + o.out + "' exists and is not empty; choose another --out or pass --overwrite");
+  return o;
+}
+
+/// Minimal JSON object writer for flat key/value dumps.
+class Json {
+ public:
+  Json& add(const std::string& key, const std::string& raw) {
+    items_.emplace_back(key, raw);
+    return *this;
+  }
+  Json& num(const std::string& key, double v) {
+    std::ostringstream os;
+    os.precision(10);
+    if (std::isfinite(v)) os << v;
+    else os << "null";
+    return add(key, os.str());
+  }
+  Json& str(const std::string& key, const std::string& v) { return add(key, "\"" + v + "\""); }
+  Json& boolean(const std::string& key, bool v) { return add(key, v ? "true" : "false"); }
+  std::string text(int indent = 2) const {
+    std::string pad(std::size_t(indent), ' ');
+    std::string s = "{\n";
+    for (std::size_t i = 0; i < items_.size(); ++i)
+      s += pad + "\"" + items_[i].first + "\": " + items_[i].second + (i + 1 < items_.size() ? ",\n" : "\n");
+    return s + std::string(std::size_t(indent > 2 ? indent - 2 : 0), ' ') + "}";
+  }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> items_;
+};
+
+inline std::string vec_json(const std::vector<sb::Index>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+  return s + "]";
+}
+
+/// Applies an --ablation to a learner config.
+template <class LearnerConfig>
+void apply_ablation(const std::string& ablation, LearnerConfig& c) {
+  if (ablation == "latent-off") c.latent_belief = false;
+  else if (ablation == "inverse-off") c.inverse_dynamics = false;
+  else if (ablation == "no-offset") c.belief.offset = sb::OffsetMode::none;
+  else if (ablation == "offset-outside") c.belief.offset = sb::OffsetMode::outside;
+  else if (ablation == "offset-inside") c.belief.offset = sb::OffsetMode::inside;
+}
+
+/// Trains, evaluates every `eval_every` iterations (and at the end), prints one progress line per
+/// evaluation and writes eval.csv and summary.json as it goes (so a killed run keeps its results).
+template <class Trainer, class TaskSet>
+int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<std::pair<std::string, TaskSet>>& ood,
+        const std::string& config_json) {
+  namespace fs = std::filesystem;
+  fs::create_directories(o.out);
+  { std::ofstream(o.out + "/config.json") << config_json << "\n"; }
+  const sb::Index n_episodes = trainer.config().wrapper.episodes_per_task;
+  std::ofstream csv(o.out + "/eval.csv");
+  csv << "iteration,env_steps,wall_seconds,split,success,return_mean";
+  for (sb::Index k = 0; k < n_episodes; ++k) csv << ",return_ep" << k + 1;
+  csv << "\n";
+  sb::Rng rng(o.seed);
+  sb::Rng eval_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);  // evaluation has its own stream
+  const auto& tasks = trainer.tasks();
+  const auto train_eval_ids = std::vector<sb::Index>(
+      tasks.train_tasks().begin(),
+      tasks.train_tasks().begin() + std::min<std::size_t>(tasks.eval_tasks().size(), tasks.train_tasks().size()));
+  const auto train_list = trainer.task_list(tasks, train_eval_ids);
+  const auto eval_list = trainer.task_list(tasks, tasks.eval_tasks());
+  const auto start = std::chrono::steady_clock::now();
+  double collect = 0, rl = 0, vae = 0;
+  sb::EvaluationResult last_train, last_eval;
+  std::map<std::string, sb::EvaluationResult> last_ood;
+  auto write_row = [&](const std::string& split, const sb::EvaluationResult& r, double secs) {
+    csv << trainer.iteration() << ',' << trainer.env_steps() << ',' << secs << ',' << split << ',' << r.success << ','
+        << r.return_mean;
+    for (double v : r.episode_returns) csv << ',' << v;
+    csv << "\n";
+  };
+  auto write_summary = [&](double secs) {
+    Json ood_json;
+    for (const auto& [name, r] : last_ood)
+      ood_json.add(name, Json().num("success", r.success).num("return", r.return_mean).text(6));
+    Json s;
+    s.str("preset", o.preset).num("seed", double(o.seed)).num("iterations", double(trainer.iteration()))
+        .num("env_steps", double(trainer.env_steps())).num("wall_seconds", secs)
+        .num("eval_success", last_eval.success).num("eval_return", last_eval.return_mean)
+        .num("train_success", last_train.success).num("train_return", last_train.return_mean)
+        .add("ood", ood_json.text(4))
+        .num("seconds_collection", collect).num("seconds_rl_updates", rl).num("seconds_vae_updates", vae)
+        .str("ablation", o.ablation);
+    std::ofstream(o.out + "/summary.json") << s.text() << "\n";
+  };
+  bool done = trainer.config().iterations == 0;
+  while (!done) {
+    done = trainer.step(rng);
+    const auto& st = trainer.last_stats();
+    collect += st.collection_seconds;
+    rl += st.rl_seconds;
+    vae += st.vae_seconds;
+    if (!st.finite) std::printf("warning: non-finite values in iteration %ld\n", long(st.iteration));
+    if (trainer.iteration() % eval_every == 0 || done) {
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      last_train = trainer.evaluate(train_list, eval_rng);
+      last_eval = trainer.evaluate(eval_list, eval_rng);
+      write_row("train", last_train, secs);
+      write_row("eval", last_eval, secs);
+      std::string ood_text;
+      for (const auto& [name, set] : ood) {
+        const auto r = trainer.evaluate(trainer.task_list(set, set.eval_tasks()), eval_rng);
+        last_ood[name] = r;
+        write_row("ood_" + name, r, secs);
+        char buf[96];
+        std::snprintf(buf, sizeof buf, " | ood %s %.2f", name.c_str(), r.success);
+        ood_text += buf;
+      }
+      csv.flush();
+      std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", long(trainer.iteration()),
+                  long(trainer.env_steps()), secs, last_train.success, last_eval.success);
+      for (double v : last_eval.episode_returns) std::printf(" %.2f", v);
+      std::printf(" | Q %.3f L_dyn %.3f L_bisim %.3f ELBO %.2f%s\n", st.sac.q_loss, st.latent.dynamics, st.latent.bisim,
+                  st.elbo.total, ood_text.c_str());
+      std::fflush(stdout);
+      write_summary(secs);
+    }
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  write_summary(secs);
+  const double iters = std::max(1.0, double(trainer.iteration()));
+  std::printf("done: %ld iterations in %.1f s (per iteration: collection %.2f s, RL updates %.2f s, VAE updates %.2f s); "
+              "results in %s\n", long(trainer.iteration()), secs, collect / iters, rl / iters, vae / iters, o.out.c_str());
+  return 0;
+}
+
+}  // namespace example

@@ -1,0 +1,338 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief MetaTrainer: SimBelief's iteration schedule (spec §5.3–5.5) and update order (§3.7)
+/// behind a user-driven step(), with evaluation over N-episode meta-episodes.
+#pragma once
+#include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/core/concepts.hpp>
+#include <simbelief/core/error.hpp>
+#include <simbelief/env/bamdp_wrapper.hpp>
+#include <simbelief/nn/mlp.hpp>
+#include <simbelief/rl/sac.hpp>
+#include <simbelief/rl/tanh_gaussian_policy.hpp>
+#include <simbelief/rl/task_replay.hpp>
+#include <simbelief/rl/twin_critic.hpp>
+
+#include <chrono>
+#include <thread>
+#include <vector>
+
+namespace simbelief {
+
+/// Evaluation of a set of tasks: one meta-episode per task, deterministic policy (spec §5.5).
+struct EvaluationResult {
+  double success = 0;                   ///< fraction of tasks whose goal held after any step
+  double return_mean = 0;               ///< mean meta-episode return (sum over the N episodes)
+  std::vector<double> episode_returns;  ///< mean return of episode k = 0..N-1
+  Index tasks = 0;
+};
+
+/// What one iteration did.
+struct IterationStats {
+  Index iteration = 0;            ///< iterations completed
+  Index env_steps = 0;            ///< environment steps so far
+  double collection_seconds = 0;  ///< this iteration's data collection
+  double rl_seconds = 0;          ///< this iteration's RL updates (critic, latent, actor)
+  double vae_seconds = 0;         ///< this iteration's VAE updates (overlapped with RL when threads > 1)
+  double wall_seconds = 0;        ///< this iteration's wall time
+  SACStats sac{};                 ///< last RL update
+  LatentStats latent{};           ///< last RL update
+  ElboStats elbo{};               ///< last VAE update
+  bool finite = true;             ///< every update of the iteration reported finite values
+};
+
+/// The SimBelief training loop as a component: the user calls step(rng) until it returns true.
+/// Reference quirks are reproduced by default, each with a named fix (spec §8): B4 (hidden reset
+/// before encoding the last transition), B5 (warm-up actions drawn from the inner env's box and fed
+/// as policy actions), B6 (lives in BamdpWrapperConfig), B8 (evaluation starts b_l at (0, 0)).
+/// @tparam Tasks models TaskDistribution
+/// @tparam Learner a BisimBeliefLearner
+/// @tparam Agent a SAC over the learner's agent input
+template <TaskDistribution Tasks, class Learner = BisimBeliefLearner<>,
+          class Agent = SAC<TanhGaussianPolicy<MLP>, TwinCritic<MLP>>>
+class MetaTrainer {
+ public:
+  using S = typename Learner::Scalar;
+  using Env = BamdpWrapper<typename Tasks::Environment>;
+  using State = typename Learner::State;
+
+  struct Config {
+    typename Learner::Config learner{};     ///< belief side
+    typename Agent::Config agent{};         ///< SAC (input dims are derived)
+    BamdpWrapperConfig wrapper{};           ///< N and the B6 fix
+    Index iterations = 4000;                ///< num_iters (reference point 4000; paper 2000)
+    Index initial_rollouts = 5;             ///< random meta-episodes per train task before iteration 0
+    Index tasks_per_iteration = 5;          ///< num_tasks_sample
+    Index rollouts_per_task = 5;            ///< num_rollouts_per_iter
+    Index rl_updates_per_iteration = 1000;  ///< rl_updates_per_iter
+    Index vae_updates_per_iteration = 25;   ///< vae_updates_per_iter
+    Index meta_batch = 16;                  ///< tasks per update, drawn with replacement once per iteration
+    Index batch_per_task = 256;             ///< transitions per task per RL update
+    Index vae_sequences_per_task = 2;       ///< meta-episodes per task per VAE update
+    Index policy_buffer_capacity = 1000000; ///< rows per task (grows on demand)
+    Index vae_buffer_capacity = 50000;      ///< rows per task (FIFO of floor(C/T) meta-episodes)
+    Index threads = 1;                      ///< 2: VAE updates run beside the RL updates (same results)
+    bool fix_reset_after_encode = false;    ///< B4 fix: zero h after, not before, the last transition
+    bool fix_warmup_actions = false;        ///< B5 fix: warm-up actions uniform in [-1, 1]
+    bool fix_eval_prior = false;            ///< B8 fix: evaluation starts b_l at psi_l(0)
+  };
+
+  MetaTrainer(Tasks tasks, Config config, Rng& rng)
+      : tasks_(std::move(tasks)), config_(validated(std::move(config))),
+        env_(tasks_.make_environment(), config_.wrapper),
+        learner_({.obs = env_.observation_dim(), .act = env_.action_dim()}, config_.learner, rng),
+        agent_({.obs = learner_.agent_input_dim(), .act = env_.action_dim()}, config_.agent, rng),
+        policy_buffers_(Index(tasks_.train_tasks().size()), learner_.layout().size(), env_.action_dim(),
+                        config_.policy_buffer_capacity),
+        vae_buffers_(Index(tasks_.train_tasks().size()), env_.observation_dim(), env_.action_dim(),
+                     env_.episode_length(), config_.vae_buffer_capacity) {}
+
+  /// One iteration (initial pool on the first call, collection, RL updates, VAE updates).
+  /// Returns true once `iterations` iterations are done.
+  bool step(Rng& rng) {
+    if (iteration_ >= config_.iterations) return true;
+    const auto t0 = std::chrono::steady_clock::now();
+    IterationStats stats;
+    const Index train_count = Index(tasks_.train_tasks().size());
+    if (iteration_ == 0)
+      for (Index t = 0; t < train_count; ++t)
+        for (Index r = 0; r < config_.initial_rollouts; ++r) collect(t, true, rng);
+    for (Index k = 0; k < config_.tasks_per_iteration; ++k) {
+      const Index t = Index(uniform_index(rng, std::uint64_t(train_count)));
+      for (Index r = 0; r < config_.rollouts_per_task; ++r) collect(t, false, rng);
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    draw_update_tasks(rng);
+    // The VAE stream is split off first so results do not depend on the thread count.
+    Rng vae_rng(rng());
+    double vae_seconds = 0;
+    auto vae_work = [&] {
+      const auto v0 = std::chrono::steady_clock::now();
+      for (Index u = 0; u < config_.vae_updates_per_iteration; ++u) {
+        vae_buffers_.sample(update_tasks_, config_.vae_sequences_per_task, vae_rng, sequences_);
+        stats.elbo = learner_.vae_update(sequences_, vae_rng);
+        vae_finite_ = vae_finite_ && stats.elbo.finite;
+      }
+      vae_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - v0).count();
+    };
+    // RL updates only read stored beliefs and never touch the encoder, so the VAE updates may run
+    // concurrently with them; the VAE then reads the same data as it would after them.
+    std::thread vae_thread;
+    if (config_.threads > 1) vae_thread = std::thread(vae_work);
+    const auto r0 = std::chrono::steady_clock::now();
+    for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) rl_update(rng, stats);
+    stats.rl_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+    if (config_.threads > 1) vae_thread.join();
+    else vae_work();
+    stats.vae_seconds = vae_seconds;
+    stats.finite = stats.finite && vae_finite_;
+    vae_finite_ = true;
+    ++iteration_;
+    stats.iteration = iteration_;
+    stats.env_steps = env_steps_;
+    stats.collection_seconds = std::chrono::duration<double>(t1 - t0).count();
+    stats.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    last_ = stats;
+    return iteration_ >= config_.iterations;
+  }
+
+  /// Evaluates the deterministic policy on the given tasks, one meta-episode each, beliefs
+  /// carried across the N episodes. Uses `rng` only for start states.
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng) {
+    EvaluationResult result;
+    result.tasks = Index(tasks.size());
+    result.episode_returns.assign(std::size_t(env_.episodes_per_task()), 0.0);
+    for (const auto& task : tasks) {
+      Env env = env_;
+      env.set_task(task);
+      double total = 0;
+      bool success = false;
+      run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r) {
+        result.episode_returns[std::size_t(episode)] += r.reward;
+        total += r.reward;
+        success = success || r.success;
+      });
+      result.return_mean += total;
+      result.success += success ? 1.0 : 0.0;
+    }
+    const double n = std::max<double>(1.0, double(tasks.size()));
+    result.return_mean /= n;
+    result.success /= n;
+    for (double& v : result.episode_returns) v /= n;
+    return result;
+  }
+
+  /// One RL update (critic, latent losses, actor) on a fresh batch from the current iteration's
+  /// tasks; exposed for benchmarks and custom schedules. step() calls it rl_updates_per_iteration times.
+  IterationStats rl_update_once(Rng& rng) {
+    if (update_tasks_.empty()) draw_update_tasks(rng);
+    IterationStats stats;
+    rl_update(rng, stats);
+    return stats;
+  }
+
+  /// Collects one meta-episode of train task slot `train_slot` with the stochastic policy (or
+  /// random warm-up actions) into the buffers.
+  void collect_meta_episode(Index train_slot, bool warmup, Rng& rng) { collect(train_slot, warmup, rng); }
+
+  /// The tasks of `ids` in a task set (e.g. `tasks().eval_tasks()`).
+  std::vector<typename Tasks::Task> task_list(const Tasks& set, const std::vector<Index>& ids) const {
+    std::vector<typename Tasks::Task> out;
+    for (Index i : ids) out.push_back(set.task(i));
+    return out;
+  }
+
+  Index iteration() const noexcept { return iteration_; }
+  Index env_steps() const noexcept { return env_steps_; }
+  const IterationStats& last_stats() const noexcept { return last_; }
+  const Tasks& tasks() const noexcept { return tasks_; }
+  const Config& config() const noexcept { return config_; }
+  Learner& learner() noexcept { return learner_; }
+  Agent& agent() noexcept { return agent_; }
+
+ private:
+  enum class Mode { warmup, explore, evaluate };
+
+  static Config validated(Config c) {
+    constexpr const char* where = "MetaTrainer::Config";
+    detail::require(c.iterations >= 0, where, "iterations", "must be >= 0", c.iterations);
+    detail::require(c.initial_rollouts >= 1, where, "initial_rollouts", "must be >= 1 (every task needs data)",
+                    c.initial_rollouts);
+    detail::require(c.tasks_per_iteration >= 0, where, "tasks_per_iteration", "must be >= 0", c.tasks_per_iteration);
+    detail::require(c.rollouts_per_task >= 0, where, "rollouts_per_task", "must be >= 0", c.rollouts_per_task);
+    detail::require(c.rl_updates_per_iteration >= 0, where, "rl_updates_per_iteration", "must be >= 0",
+                    c.rl_updates_per_iteration);
+    detail::require(c.vae_updates_per_iteration >= 0, where, "vae_updates_per_iteration", "must be >= 0",
+                    c.vae_updates_per_iteration);
+    detail::require(c.meta_batch >= 1, where, "meta_batch", "must be >= 1", c.meta_batch);
+    detail::require(c.batch_per_task >= 1, where, "batch_per_task", "must be >= 1", c.batch_per_task);
+    detail::require(c.vae_sequences_per_task >= 1, where, "vae_sequences_per_task", "must be >= 1",
+                    c.vae_sequences_per_task);
+    detail::require(c.policy_buffer_capacity >= 1, where, "policy_buffer_capacity", "must be >= 1",
+                    c.policy_buffer_capacity);
+    detail::require(c.threads >= 1 && c.threads <= 2, where, "threads", "must be 1 or 2", c.threads);
+    return c;
+  }
+
+  // Runs one meta-episode of `env` (task already set), calling on_step(episode, result) after
+  // every step; in explore/warm-up mode stores the transitions of train task `task_slot`.
+  template <class OnStep>
+  void run_meta_episode(Env& env, Rng& rng, Mode mode, OnStep&& on_step, Index task_slot = -1) {
+    const Index k = learner_.latent_dim(), d_o = env.observation_dim(), d_a = env.action_dim();
+    const Index T = env.episode_length();
+    const AugmentedLayout& layout = learner_.layout();
+    Eigen::VectorXd obs = env.reset(rng);
+    State h = learner_.encoder().initial_state(1);
+    learner_.encoder().prior(1, mu_r_, lv_r_);
+    if (mode == Mode::evaluate && !config_.fix_eval_prior) {  // B8: b_l starts at (0, 0)
+      mu_l_.setZero(k, 1);
+      lv_l_.setZero(k, 1);
+    } else {
+      learner_.latent_belief(h, mu_l_, lv_l_);
+    }
+    aug_.resize(layout.size(), 1);
+    next_aug_.resize(layout.size(), 1);
+    write_aug(obs, h, aug_);
+    if (mode != Mode::evaluate) {
+      episode_actions_.resize(d_a, T);
+      episode_next_obs_.resize(d_o, T);
+      episode_rewards_.resize(1, T);
+    }
+    Eigen::VectorXd action(d_a);
+    for (Index t = 0; t < T; ++t) {
+      obs_f_ = obs.cast<S>();
+      if (mode == Mode::warmup) {
+        for (Index d = 0; d < d_a; ++d) {
+          // B5: the reference samples the inner env's own box and feeds it as a policy action.
+          const double lo = config_.fix_warmup_actions ? -1.0 : env.inner().action_low()[d];
+          const double hi = config_.fix_warmup_actions ? 1.0 : env.inner().action_high()[d];
+          action[d] = uniform(rng, lo, hi);
+        }
+      } else {
+        learner_.agent_input(obs_f_, mu_r_, lv_r_, mu_l_, lv_l_, h, x_);
+        if (mode == Mode::evaluate) action = agent_.policy().mean_action(x_).col(0).template cast<double>();
+        else action = agent_.policy().sample_detached(x_, rng).action.col(0).template cast<double>();
+      }
+      const StepResult r = env.step(action);
+      const Eigen::VectorXd& next = env.observation();
+      next_f_ = next.cast<S>();
+      action_f_ = action.cast<S>();
+      reward_f_.setConstant(1, 1, S(r.reward));
+      const bool meta_done = r.done;
+      if (meta_done && !config_.fix_reset_after_encode) h.setZero();  // B4: reset before encoding
+      learner_.encoder().step(action_f_, next_f_, reward_f_, h);
+      mu_r_ = learner_.encoder().step_mean();
+      lv_r_ = learner_.encoder().step_logvar();
+      learner_.latent_belief(h, mu_l_, lv_l_);
+      on_step(env.episode_index(), r);
+      if (mode != Mode::evaluate) {
+        write_aug(next, h, next_aug_);
+        policy_buffers_.task(task_slot).add(aug_, action, r.reward, next_aug_, r.success);
+        episode_actions_.col(t) = action_f_;
+        episode_next_obs_.col(t) = next_f_;
+        episode_rewards_(0, t) = S(r.reward);
+        aug_.swap(next_aug_);
+        ++env_steps_;
+      }
+      obs = env.acting_observation();  // B6 handled by the wrapper's config
+    }
+    if (mode != Mode::evaluate) vae_buffers_.add(task_slot, episode_actions_, episode_next_obs_, episode_rewards_);
+  }
+
+  void draw_update_tasks(Rng& rng) {
+    const Index train_count = Index(tasks_.train_tasks().size());
+    update_tasks_.resize(std::size_t(config_.meta_batch));
+    for (auto& t : update_tasks_) t = Index(uniform_index(rng, std::uint64_t(train_count)));
+  }
+
+  void collect(Index train_slot, bool warmup, Rng& rng) {
+    Env env = env_;
+    env.set_task(tasks_.task(tasks_.train_tasks()[std::size_t(train_slot)]));
+    run_meta_episode(env, rng, warmup ? Mode::warmup : Mode::explore, [](Index, const StepResult&) {}, train_slot);
+  }
+
+  void write_aug(const Eigen::VectorXd& obs, const State& h, Matrix<S>& out) const {
+    const AugmentedLayout& l = learner_.layout();
+    out.block(0, 0, l.obs, 1) = obs.cast<S>();
+    out.block(l.mu_r(), 0, l.latent, 1) = mu_r_;
+    out.block(l.lv_r(), 0, l.latent, 1) = lv_r_;
+    out.block(l.mu_l(), 0, l.latent, 1) = mu_l_;
+    out.block(l.lv_l(), 0, l.latent, 1) = lv_l_;
+    out.block(l.h(), 0, l.hidden, 1) = h;
+  }
+
+  void rl_update(Rng& rng, IterationStats& stats) {
+    policy_buffers_.sample(update_tasks_, config_.batch_per_task, rng, batch_);
+    learner_.build_agent_inputs(batch_, agent_batch_.obs, agent_batch_.next_obs);
+    agent_batch_.action = batch_.action;
+    agent_batch_.reward = batch_.reward;
+    agent_batch_.terminal = batch_.terminal;
+    SACStats sac;
+    const bool offset = config_.learner.belief.offset != OffsetMode::none;
+    agent_.update_critic(agent_batch_, rng, sac, offset);
+    if (offset) learner_.offset_critic_step(agent_.critic_obs_gradient());
+    stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, rng);
+    learner_.rebuild_actor_input(batch_, agent_batch_.obs);
+    agent_.update_actor(agent_batch_.obs, rng, sac);
+    stats.sac = sac;
+    stats.finite = stats.finite && sac.finite && stats.latent.finite;
+  }
+
+  Tasks tasks_;
+  Config config_;
+  Env env_;
+  Learner learner_;
+  Agent agent_;
+  TaskReplay<S> policy_buffers_;
+  MetaEpisodeBuffer<S> vae_buffers_;
+  Index iteration_ = 0, env_steps_ = 0;
+  IterationStats last_{};
+  bool vae_finite_ = true;
+  std::vector<Index> update_tasks_;
+  Batch<S> batch_, agent_batch_;
+  SequenceBatch<S> sequences_;
+  Matrix<S> mu_r_, lv_r_, mu_l_, lv_l_, aug_, next_aug_, x_, obs_f_, next_f_, action_f_, reward_f_;
+  Matrix<S> episode_actions_, episode_next_obs_, episode_rewards_;
+};
+
+}  // namespace simbelief

@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: MIT
+// training/meta_trainer.hpp: schedule bookkeeping, determinism, and a seeded learning test on
+// Point-Robot-Sparse against the random policy measured in the same test.
+#include <doctest/doctest.h>
+#include <simbelief/env/point_robot.hpp>
+#include <simbelief/training/meta_trainer.hpp>
+
+#include <chrono>
+#include <cstdio>
+
+namespace sb = simbelief;
+using Trainer = sb::MetaTrainer<sb::PointRobotTasks>;
+
+namespace trainer_test {
+Trainer::Config tiny_config() {
+  Trainer::Config c;
+  c.learner.vae.encoder = {.hidden_dim = 32, .latent_dim = 4, .action_embedding = 0, .state_embedding = 8, .reward_embedding = 4};
+  c.learner.vae.decoder = {.state_embedding = 8, .hidden = {16}};
+  c.learner.dynamics.reward = {.hidden = {16}};
+  c.learner.dynamics.transition = {.hidden = {16}, .output_activation = sb::Activation::relu};
+  c.learner.dynamics.inverse = {.hidden = {16}};
+  c.learner.dynamics.action_embedding = 0;
+  c.learner.dynamics.latent_state_dim = 8;
+  c.learner.dynamics.transition_width = 16;
+  c.learner.latent_belief_hidden = {16};
+  c.learner.belief.offset_hidden = {16};
+  c.agent.policy.net = {.hidden = {32, 32}};
+  c.agent.critic.net = {.hidden = {32, 32}};
+  c.iterations = 2;
+  c.initial_rollouts = 1;
+  c.tasks_per_iteration = 2;
+  c.rollouts_per_task = 1;
+  c.rl_updates_per_iteration = 3;
+  c.vae_updates_per_iteration = 2;
+  c.meta_batch = 4;
+  c.batch_per_task = 8;
+  return c;
+}
+sb::PointRobotTasks small_tasks(sb::Rng& rng) { return sb::PointRobotTasks({.num_tasks = 10, .num_train = 8, .num_eval = 2}, rng); }
+}  // namespace trainer_test
+using namespace trainer_test;
+
+TEST_CASE("MetaTrainer: iteration bookkeeping and invalid configuration") {
+  sb::Rng rng(1);
+  Trainer trainer(small_tasks(rng), tiny_config(), rng);
+  CHECK_FALSE(trainer.step(rng));
+  // iteration 0: 8 train tasks x 1 random meta-episode + 2 x 1 policy meta-episodes, T = 120
+  CHECK(trainer.env_steps() == (8 + 2) * 120);
+  CHECK(trainer.last_stats().finite);
+  CHECK(trainer.step(rng));
+  CHECK(trainer.iteration() == 2);
+  CHECK(trainer.env_steps() == (8 + 2 + 2) * 120);
+  CHECK(trainer.step(rng));  // done stays done
+  CHECK(trainer.iteration() == 2);
+  const auto eval = trainer.evaluate(trainer.task_list(trainer.tasks(), trainer.tasks().eval_tasks()), rng);
+  CHECK(eval.tasks == 2);
+  CHECK(eval.episode_returns.size() == 2);
+  CHECK(eval.success >= 0.0);
+  CHECK(eval.success <= 1.0);
+
+  auto bad = tiny_config();
+  bad.meta_batch = 0;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: meta_batch must be >= 1, got 0",
+                       sb::ConfigError);
+  bad = tiny_config();
+  bad.threads = 3;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: threads must be 1 or 2, got 3",
+                       sb::ConfigError);
+}
+
+TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads") {
+  auto run = [](sb::Index threads) {
+    sb::Rng rng(77);
+    auto c = tiny_config();
+    c.threads = threads;
+    Trainer trainer(small_tasks(rng), c, rng);
+    while (!trainer.step(rng)) {
+    }
+    sb::Rng eval_rng(5);
+    const auto r = trainer.evaluate(trainer.task_list(trainer.tasks(), trainer.tasks().eval_tasks()), eval_rng);
+    std::vector<float> params(trainer.agent().policy().parameters().data(),
+                              trainer.agent().policy().parameters().data() + trainer.agent().policy().parameters().size());
+    const auto& enc = trainer.learner().vae().parameters(0);
+    params.insert(params.end(), enc.data(), enc.data() + enc.size());
+    return std::make_pair(r.return_mean, params);
+  };
+  const auto a = run(1), b = run(1), c = run(2);
+  CHECK(a.first == b.first);
+  CHECK(a.second == b.second);
+  CHECK(a.second == c.second);  // the VAE thread changes nothing but the wall time
+}
+
+TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {
+  const auto start = std::chrono::steady_clock::now();
+  sb::Rng task_rng(3);
+  sb::PointRobotTasks tasks({.num_tasks = 40, .num_train = 30, .num_eval = 10}, task_rng);
+  Trainer::Config c;
+  c.learner.vae.encoder.action_embedding = 0;
+  c.learner.vae.encoder.reward_embedding = 8;
+  c.learner.vae.encoder.hidden_dim = 64;
+  c.learner.vae.decoder.hidden = {32, 32};
+  c.learner.dynamics.reward = {.hidden = {32, 32}};
+  c.learner.dynamics.transition = {.hidden = {32}, .output_activation = sb::Activation::relu};
+  c.learner.dynamics.inverse = {.hidden = {32, 32}};
+  c.learner.dynamics.action_embedding = 0;
+  c.agent.policy.net = {.hidden = {64, 64}};
+  c.agent.critic.net = {.hidden = {64, 64}};
+  c.agent.policy_optimizer.lr = c.agent.critic_optimizer.lr = 3e-4;
+  c.agent.gamma = 0.9;
+  c.agent.alpha = 0.01;
+  c.agent.grad_clip_value = 18;
+  c.iterations = 40;
+  c.initial_rollouts = 2;
+  c.rl_updates_per_iteration = 100;
+  c.vae_updates_per_iteration = 10;
+  c.meta_batch = 8;
+  c.batch_per_task = 64;
+  c.threads = 2;
+  c.fix_warmup_actions = true;
+  sb::Rng rng(11);
+  Trainer trainer(tasks, c, rng);
+  while (!trainer.step(rng)) {
+  }
+  const auto eval_tasks = trainer.task_list(tasks, tasks.eval_tasks());
+  sb::Rng eval_rng(21);
+  const auto trained = trainer.evaluate(eval_tasks, eval_rng);
+  // The random policy: uniform actions in [-1, 1]^2, same tasks and start-state stream.
+  sb::Rng random_rng(21), action_rng(5);
+  double random_success = 0;
+  for (const auto& goal : eval_tasks) {
+    sb::BamdpWrapper<sb::PointRobot> env(tasks.make_environment(), {.episodes_per_task = 2});
+    env.set_task(goal);
+    env.reset(random_rng);
+    bool success = false, done = false;
+    while (!done) {
+      Eigen::VectorXd a(2);
+      a << sb::uniform(action_rng, -1, 1), sb::uniform(action_rng, -1, 1);
+      const sb::StepResult r = env.step(a);
+      success = success || r.success;
+      done = r.done;
+    }
+    random_success += success ? 1.0 : 0.0;
+  }
+  random_success /= double(eval_tasks.size());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("SimBelief point robot: eval success %.2f (random policy %.2f), return %.1f, %.0f s\n", trained.success,
+              random_success, trained.return_mean, seconds);
+  CHECK(trained.success >= random_success + 0.3);
+}
