@@ -2,6 +2,7 @@
 // VAE<GRU> ELBO: one full loss_and_gradients + zero_grad (no optimizer step) at the reference's
 // point-robot and cheetah sizes (32 sequences = 16 tasks x 2 meta-episodes).
 #include <benchmark/benchmark.h>
+#include <simbelief/belief/bisimulation.hpp>
 #include <simbelief/belief/vae.hpp>
 
 #include <vector>
@@ -70,6 +71,31 @@ void BM_ELBOCheetah(benchmark::State& state) { run_elbo(state, {400, 32, 21, 6, 
 
 BENCHMARK(BM_ELBOPoint)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ELBOCheetah)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// L_bisim in the reference form at the RL batch size (16 tasks x 256 rows, K = 10, F = 50): the
+// dynamics-distance target from given predictions, then the loss and dL/dz (the no-gradient
+// network predictions are part of BM_RLUpdate in bench_meta_trainer).
+void BM_BisimLoss(benchmark::State& state) {
+  const simbelief::Index tasks = 16, per_task = state.range(0) / 16, n = tasks * per_task, k = 10, f = 50, a = 2;
+  simbelief::Rng rng(5);
+  auto random = [&](simbelief::Index r, simbelief::Index c) {
+    simbelief::Matrix<float> m(r, c);
+    simbelief::fill_standard_normal(m, rng);
+    return m;
+  };
+  const simbelief::Matrix<float> z = random(k, n), r_i = random(1, n), r_j = random(1, n), mu_i = random(f, n),
+                                 mu_j = random(f, n), inv_i = random(a, n), inv_j = random(a, n);
+  const simbelief::Matrix<float> sd_i = random(f, n).cwiseAbs(), sd_j = random(f, n).cwiseAbs();
+  simbelief::Matrix<float> distance, d_z;
+  const auto partner = simbelief::bisim_partners(tasks, per_task, simbelief::BisimPairing::task_reversal, rng);
+  for (auto _ : state) {
+    simbelief::bisim_target<float>(r_i, r_j, mu_i, sd_i, mu_j, sd_j, inv_i, inv_j, simbelief::BisimW2::per_dimension,
+                                   distance);
+    benchmark::DoNotOptimize(simbelief::bisim_loss<float>(z, partner, distance, simbelief::BisimLossForm::global_norm, d_z));
+  }
+  state.counters["rows_per_s"] = benchmark::Counter(double(n) * double(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_BisimLoss)->Arg(4096)->Unit(benchmark::kMicrosecond)->UseRealTime();
 }  // namespace
 
 BENCHMARK_MAIN();

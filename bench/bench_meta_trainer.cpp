@@ -43,6 +43,7 @@ static void BM_RLUpdate(benchmark::State& state) {
   sb::Rng rng(1);
   Trainer::Config c = reference_config();
   c.batch_per_task = state.range(0) / 16;
+  c.threads = state.range(1);
   c.initial_rollouts = 2;
   Trainer trainer = make_trainer(c, rng);
   for (sb::Index t = 0; t < 80; ++t) trainer.collect_meta_episode(t, true, rng);
@@ -50,7 +51,7 @@ static void BM_RLUpdate(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(trainer.rl_update_once(rng));
   state.counters["updates_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_RLUpdate)->Arg(4096)->Arg(2048)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RLUpdate)->Args({4096, 1})->Args({4096, 2})->Args({1024, 1})->Args({1024, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_CollectMetaEpisode(benchmark::State& state) {
   sb::Rng rng(2);

@@ -49,12 +49,13 @@ Trainer::Config reference_preset() {
 // docs/results.md with its reason.
 Trainer::Config fast_preset() {
   Trainer::Config c = reference_preset();
-  c.iterations = 300;
-  c.rl_updates_per_iteration = 200;  // fewer, larger-step updates per collected batch
-  c.batch_per_task = 128;
+  c.iterations = 250;
+  c.rl_updates_per_iteration = 150;
+  c.batch_per_task = 64;
   c.vae_updates_per_iteration = 10;
   c.agent.policy_optimizer.lr = 3e-4;
   c.agent.critic_optimizer.lr = 3e-4;
+  c.fix_warmup_actions = true;  // B5: the reference's warm-up moves only +-0.01 per step
   return c;
 }
 

@@ -24,13 +24,11 @@ target_include_directories(simbelief_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest)
 simbelief_target_options(simbelief_tests)
 
-# Unit tests (everything but the learning and slow suites), the seeded learning smoke tests, and
-# long learning runs (label "slow", excluded from the default run and from CI).
+# Unit tests (everything but the learning and slow suites) and the seeded learning smoke tests.
+# The test preset excludes the label "slow", reserved for long learning runs.
 add_test(NAME unit COMMAND simbelief_tests --test-suite-exclude=learning,slow)
 add_test(NAME learning COMMAND simbelief_tests --test-suite=learning)
-add_test(NAME slow COMMAND simbelief_tests --test-suite=slow)
 set_tests_properties(learning PROPERTIES LABELS learning TIMEOUT 600)
-set_tests_properties(slow PROPERTIES LABELS slow)
 
 # Self-containment: every public header compiles alone (one generated TU per header).
 file(GLOB_RECURSE SIMBELIEF_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include

@@ -5,6 +5,7 @@
 
 #include <simbelief/version.hpp>
 
+#include <simbelief/core/checkpoint.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/math.hpp>

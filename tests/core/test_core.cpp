@@ -4,7 +4,10 @@
 #include <doctest/doctest.h>
 #include <simbelief/simbelief.hpp>
 
+#include <filesystem>
 #include <functional>
+
+#include <unistd.h>
 #include <sstream>
 #include <string>
 
@@ -207,4 +210,33 @@ TEST_CASE("config: invalid fields throw ConfigError naming class, field and valu
     CAPTURE(c.expected);
     CHECK(error_of(c.make) == c.expected);
   }
+}
+
+TEST_CASE("checkpoint files: atomic write keeps the last good file; every corruption is detected") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("simbelief_ckpt_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path file = dir / "state.ckpt";
+  const std::string good = sb::encode_checkpoint({{"a", "first payload"}, {"b", std::string(1000, 'x')}});
+  sb::write_file_atomically(file, good);
+  CHECK(sb::read_file(file) == good);
+  const auto sections = sb::decode_checkpoint(sb::read_file(file), file.string());
+  CHECK(sections.at("a") == "first payload");
+  CHECK(sections.at("b").size() == 1000);
+  // A failing write (the temporary path is a folder) throws and leaves the good file intact.
+  fs::create_directories(dir / "state.ckpt.tmp");
+  CHECK_THROWS_AS(sb::write_file_atomically(file, sb::encode_checkpoint({{"a", "second"}})), sb::SerializationError);
+  CHECK(sb::read_file(file) == good);
+  fs::remove_all(dir / "state.ckpt.tmp");
+  // Every single-byte truncation and a flipped byte in each region are rejected.
+  for (std::size_t cut = 0; cut < good.size(); cut += 97)
+    CHECK_THROWS_AS(sb::decode_checkpoint(good.substr(0, cut), "cut"), sb::SerializationError);
+  for (std::size_t at : {std::size_t(0), std::size_t(9), std::size_t(20), good.size() - 1}) {
+    std::string bad = good;
+    bad[at] = char(bad[at] ^ 0x5a);
+    CHECK_THROWS_AS(sb::decode_checkpoint(bad, "flip"), sb::SerializationError);
+  }
+  CHECK_THROWS_AS(sb::read_file(dir / "missing.ckpt"), sb::SerializationError);
+  fs::remove_all(dir);
 }

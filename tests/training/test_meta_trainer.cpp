@@ -3,10 +3,13 @@
 // Point-Robot-Sparse against the random policy measured in the same test.
 #include <doctest/doctest.h>
 #include <simbelief/env/point_robot.hpp>
+#include <simbelief/core/checkpoint.hpp>
+#include <simbelief/core/serialization.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include <chrono>
 #include <cstdio>
+#include <sstream>
 
 namespace sb = simbelief;
 using Trainer = sb::MetaTrainer<sb::PointRobotTasks>;
@@ -146,4 +149,63 @@ TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doc
   std::printf("SimBelief point robot: eval success %.2f (random policy %.2f), return %.1f, %.0f s\n", trained.success,
               random_success, trained.return_mean, seconds);
   CHECK(trained.success >= random_success + 0.3);
+}
+
+TEST_CASE("MetaTrainer: a checkpoint resumes bit-identically; corrupt checkpoints are rejected") {
+  auto c = tiny_config();
+  c.iterations = 3;
+  sb::Rng task_rng(1);
+  const sb::PointRobotTasks tasks = small_tasks(task_rng);
+  auto parameters = [](Trainer& t) {
+    std::vector<float> p;
+    auto append = [&p](const sb::Vector<float>& v) { p.insert(p.end(), v.data(), v.data() + v.size()); };
+    append(t.agent().policy().parameters());
+    append(t.agent().critic().target_parameters(1));
+    append(t.learner().latent_network().parameters());
+    for (std::size_t i = 0; i < t.learner().vae().num_parameter_blocks(); ++i) append(t.learner().vae().parameters(i));
+    for (std::size_t i = 0; i < t.learner().dynamics().num_parameter_blocks(); ++i) append(t.learner().dynamics().parameters(i));
+    return p;
+  };
+  sb::Rng rng_a(5);
+  Trainer uninterrupted(tasks, c, rng_a);
+  while (!uninterrupted.step(rng_a)) {
+  }
+
+  sb::Rng rng_b(5);
+  Trainer first(tasks, c, rng_b);
+  first.step(rng_b);
+  first.step(rng_b);
+  std::stringstream state;
+  {
+    sb::OutputArchive out(state);
+    out("trainer", first);
+    out("rng", rng_b);
+  }
+  const std::string bytes = sb::encode_checkpoint({{"state", state.str()}});
+
+  sb::Rng other(999);
+  Trainer resumed(tasks, c, other);  // different initialisation, overwritten by the checkpoint
+  sb::Rng rng_c(0);
+  {
+    const auto sections = sb::decode_checkpoint(bytes, "memory");
+    std::stringstream in(sections.at("state"));
+    sb::InputArchive ar(in);
+    ar("trainer", resumed);
+    ar("rng", rng_c);
+  }
+  CHECK(resumed.iteration() == 2);
+  while (!resumed.step(rng_c)) {
+  }
+  CHECK(parameters(resumed) == parameters(uninterrupted));
+  CHECK(resumed.env_steps() == uninterrupted.env_steps());
+
+  std::string corrupt = bytes;
+  corrupt[corrupt.size() / 2] ^= 0x20;
+  CHECK_THROWS_AS(sb::decode_checkpoint(corrupt, "memory"), sb::SerializationError);
+  CHECK_THROWS_AS(sb::decode_checkpoint(bytes.substr(0, bytes.size() - 7), "memory"), sb::SerializationError);
+  std::string future = bytes;
+  future[8] = 9;  // format version
+  CHECK_THROWS_WITH_AS(sb::decode_checkpoint(future, "memory"),
+                       "checkpoint memory: format version 9 is not supported (this build reads version 1)",
+                       sb::SerializationError);
 }

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <istream>
 #include <ostream>
+#include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -55,7 +56,13 @@ class OutputArchive {
 
   template <class T>
   void operator()(const char* name, const T& value) {
-    if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
+    if constexpr (std::same_as<T, Rng>) {
+      // The standard engine's textual state is exact and portable across standard libraries.
+      std::ostringstream text;
+      text << value;
+      const std::string s = text.str();
+      (*this)(name, std::vector<std::uint8_t>(s.begin(), s.end()));
+    } else if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
       using U = std::conditional_t<std::is_enum_v<T>, std::int64_t, T>;
       using Stored = std::conditional_t<std::floating_point<U> || std::same_as<U, bool>, U,
                                         std::conditional_t<std::is_signed_v<U>, std::int64_t, std::uint64_t>>;
@@ -116,7 +123,15 @@ class InputArchive {
 
   template <class T>
   void operator()(const char* name, T& value) {
-    if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
+    if constexpr (std::same_as<T, Rng>) {
+      std::vector<std::uint8_t> bytes;
+      (*this)(name, bytes);
+      std::istringstream text(std::string(bytes.begin(), bytes.end()));
+      Rng restored;
+      text >> restored;
+      if (!text) fail(name, "does not hold a valid random-engine state");
+      value = restored;
+    } else if constexpr (std::is_arithmetic_v<T> || std::is_enum_v<T>) {
       using U = std::conditional_t<std::is_enum_v<T>, std::int64_t, T>;
       using Stored = std::conditional_t<std::floating_point<U> || std::same_as<U, bool>, U,
                                         std::conditional_t<std::is_signed_v<U>, std::int64_t, std::uint64_t>>;

@@ -72,6 +72,7 @@ class MetaTrainer {
     Index policy_buffer_capacity = 1000000; ///< rows per task (grows on demand)
     Index vae_buffer_capacity = 50000;      ///< rows per task (FIFO of floor(C/T) meta-episodes)
     Index threads = 1;                      ///< 2: VAE updates run beside the RL updates (same results)
+    Index parallel_latent_min_rows = 2048;  ///< with 2 threads, the latent step runs beside the critic step from this batch size (bench_meta_trainer: it pays at 4096 rows, not at 1024)
     bool fix_reset_after_encode = false;    ///< B4 fix: zero h after, not before, the last transition
     bool fix_warmup_actions = false;        ///< B5 fix: warm-up actions uniform in [-1, 1]
     bool fix_eval_prior = false;            ///< B8 fix: evaluation starts b_l at psi_l(0)
@@ -180,6 +181,21 @@ class MetaTrainer {
     std::vector<typename Tasks::Task> out;
     for (Index i : ids) out.push_back(set.task(i));
     return out;
+  }
+
+  /// The complete training state: networks and targets, optimizer moments and step counts, both
+  /// kinds of buffers, counters and the current iteration's task draw. The task set itself is not
+  /// stored: resume by constructing the trainer with the same task set (same seed), then reading.
+  /// Random streams are the caller's (store them beside this; the archives handle Rng).
+  template <class Archive>
+  void serialize(Archive& ar) {
+    ar("iteration", iteration_);
+    ar("env_steps", env_steps_);
+    ar("update_tasks", update_tasks_);
+    ar("learner", learner_);
+    ar("agent", agent_);
+    ar("policy_buffers", policy_buffers_);
+    ar("vae_buffers", vae_buffers_);
   }
 
   Index iteration() const noexcept { return iteration_; }
@@ -309,9 +325,20 @@ class MetaTrainer {
     agent_batch_.terminal = batch_.terminal;
     SACStats sac;
     const bool offset = config_.learner.belief.offset != OffsetMode::none;
-    agent_.update_critic(agent_batch_, rng, sac, offset);
-    if (offset) learner_.offset_critic_step(agent_.critic_obs_gradient());
-    stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, rng);
+    // The critic step (SAC parameters) and the latent step (psi_l, g, T_l, R_l, I_l, offset net)
+    // read the same inputs and write disjoint state, so with 2 threads they run side by side.
+    // The latent step has its own random stream either way, so the results do not depend on it.
+    Rng latent_rng(rng());
+    auto latent_work = [&] { stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng); };
+    if (config_.threads > 1 && !offset && batch_.size() >= config_.parallel_latent_min_rows) {
+      std::thread worker(latent_work);
+      agent_.update_critic(agent_batch_, rng, sac, false);
+      worker.join();
+    } else {
+      agent_.update_critic(agent_batch_, rng, sac, offset);
+      if (offset) learner_.offset_critic_step(agent_.critic_obs_gradient());
+      latent_work();
+    }
     learner_.rebuild_actor_input(batch_, agent_batch_.obs);
     agent_.update_actor(agent_batch_.obs, rng, sac);
     stats.sac = sac;

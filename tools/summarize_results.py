@@ -1,0 +1,54 @@
+#!/usr/bin/env python3
+"""Summarise example runs: mean and spread over seeds of the last evaluation of each run.
+
+Usage: tools/summarize_results.py RESULTS_DIR [PATTERN ...]
+Each run folder holds summary.json (written by the examples). Runs are grouped by the folder name
+with its trailing `_s<seed>` removed. Prints a Markdown table.
+"""
+import glob
+import json
+import os
+import re
+import statistics
+import sys
+
+
+def main():
+    if len(sys.argv) < 2:
+        print(__doc__)
+        return 2
+    root = sys.argv[1]
+    patterns = sys.argv[2:] or ["*"]
+    groups = {}
+    for pattern in patterns:
+        for path in sorted(glob.glob(os.path.join(root, pattern, "summary.json"))):
+            run = os.path.basename(os.path.dirname(path))
+            with open(path) as f:
+                s = json.load(f)
+            key = re.sub(r"_s\d+$", "", run)
+            groups.setdefault(key, []).append((run, s))
+    def ms(values):
+        if not values:
+            return "n/a"
+        if len(values) == 1:
+            return "%.2f" % values[0]
+        return "%.2f ± %.2f" % (statistics.mean(values), statistics.stdev(values))
+    ood_keys = sorted({k for runs in groups.values() for _, s in runs for k in s.get("ood", {})})
+    header = ["runs", "seeds", "iterations", "env steps", "eval success", "eval return", "train success"]
+    header += ["OOD r=%s success" % k for k in ood_keys] + ["wall min (max)"]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for key, runs in groups.items():
+        ss = [s for _, s in runs]
+        row = [key, ",".join(str(int(s["seed"])) for s in ss), "%d" % ss[0]["iterations"], "%d" % ss[0]["env_steps"],
+               ms([s["eval_success"] for s in ss]), ms([s["eval_return"] for s in ss]),
+               ms([s["train_success"] for s in ss])]
+        row += [ms([s["ood"][k]["success"] for s in ss if k in s.get("ood", {})]) for k in ood_keys]
+        walls = [s["wall_seconds"] / 60 for s in ss]
+        row.append("%.1f (%.1f)" % (statistics.mean(walls), max(walls)))
+        print("| " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
