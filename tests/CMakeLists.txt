@@ -48,3 +48,10 @@ endforeach()
 add_library(simbelief_header_compile OBJECT ${compile_sources})
 target_link_libraries(simbelief_header_compile PRIVATE simbelief::simbelief)
 simbelief_target_options(simbelief_header_compile)
+
+# Whole-program checks of the example: exact resume after SIGKILL, refusal of corrupt checkpoints.
+if(SIMBELIEF_BUILD_EXAMPLES)
+  add_test(NAME resume_after_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh
+           $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(resume_after_kill PROPERTIES LABELS learning TIMEOUT 600)
+endif()

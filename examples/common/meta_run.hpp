@@ -32,14 +32,54 @@ struct Options {
   std::string ablation = "none";
   std::vector<double> ood_radii;
   bool overwrite = false;
+  long checkpoint_every = 0;  // 0: no checkpoints
+  std::string resume;         // a run folder to continue
 };
+
+/// The options that define a run, as stored in its checkpoints (key=value lines).
+inline std::string options_text(const Options& o) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "preset=" << o.preset << "\nseed=" << o.seed << "\niterations=" << o.iterations << "\neval_every=" << o.eval_every
+     << "\nablation=" << o.ablation << "\ncheckpoint_every=" << o.checkpoint_every << "\nood=";
+  for (std::size_t i = 0; i < o.ood_radii.size(); ++i) os << (i ? "," : "") << o.ood_radii[i];
+  os << "\n";
+  return os.str();
+}
+
+inline Options options_from_text(const std::string& text, Options base) {
+  std::istringstream is(text);
+  std::string line;
+  while (std::getline(is, line)) {
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+    if (key == "preset") base.preset = value;
+    else if (key == "seed") base.seed = std::stoull(value);
+    else if (key == "iterations") base.iterations = std::stol(value);
+    else if (key == "eval_every") base.eval_every = std::stol(value);
+    else if (key == "ablation") base.ablation = value;
+    else if (key == "checkpoint_every" && base.checkpoint_every == 0) base.checkpoint_every = std::stol(value);
+    else if (key == "ood") {
+      base.ood_radii.clear();
+      std::istringstream list(value);
+      std::string item;
+      while (std::getline(list, item, ',')) base.ood_radii.push_back(std::stod(item));
+    }
+  }
+  return base;
+}
+
+inline std::filesystem::path checkpoint_path(const std::string& out) {
+  return std::filesystem::path(out) / "checkpoints" / "latest.ckpt";
+}
 
 [[noreturn]] inline void fail(const std::string& program, const std::string& message) {
   std::cerr << program << ": " << message << "\n"
             << "usage: " << program
             << " [--preset reference|fast] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
                "       [--out DIR] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
-               "       [--ood-radius R]... [--overwrite]\n";
+               "       [--ood-radius R]... [--overwrite] [--checkpoint-every K] [--resume DIR] [--checkpoint-digest DIR]\n";
   std::exit(2);
 }
 
@@ -53,6 +93,8 @@ inline long parse_long(const std::string& program, const std::string& flag, cons
     fail(program, "invalid value '" + v + "' for " + flag + " (an integer >= " + std::to_string(lo) + ")");
   }
 }
+
+using fs_path = std::filesystem::path;
 
 inline Options parse(int argc, char** argv, const std::string& default_out) {
   const std::string program = std::filesystem::path(argv[0]).filename().string();
@@ -87,6 +129,20 @@ inline Options parse(int argc, char** argv, const std::string& default_out) {
       for (const char* k : known) ok = ok || v == k;
       if (!ok) fail(program, "invalid --ablation '" + v + "'");
       o.ablation = v;
+    } else if (flag == "--checkpoint-every") {
+      o.checkpoint_every = parse_long(program, flag, v, 1);
+    } else if (flag == "--resume") {
+      o.resume = v;
+    } else if (flag == "--checkpoint-digest") {
+      // Prints a checksum of the training state in DIR's checkpoint (tests compare runs with it).
+      const fs_path ckpt = checkpoint_path(v);
+      try {
+        const auto sections = simbelief::decode_checkpoint(simbelief::read_file(ckpt), ckpt.string());
+        std::printf("trainer %016llx\n", static_cast<unsigned long long>(simbelief::fnv1a64(sections.at("trainer"))));
+        std::exit(0);
+      } catch (const std::exception& e) {
+        fail(program, e.what());
+      }
     } else if (flag == "--ood-radius") {
       try {
         std::size_t used = 0;
@@ -101,6 +157,18 @@ inline Options parse(int argc, char** argv, const std::string& default_out) {
     }
   }
   namespace fs = std::filesystem;
+  if (!o.resume.empty()) {
+    // The run's own options come from its checkpoint; only --threads and --checkpoint-every may change.
+    const fs::path ckpt = checkpoint_path(o.resume);
+    try {
+      const auto sections = simbelief::decode_checkpoint(simbelief::read_file(ckpt), ckpt.string());
+      Options resumed = options_from_text(sections.at("options"), o);
+      resumed.out = o.resume;
+      return resumed;
+    } catch (const std::exception& e) {
+      fail(program, std::string("cannot resume from '") + o.resume + "': " + e.what());
+    }
+  }
   if (fs::exists(o.out) && !fs::is_empty(o.out) && !o.overwrite)
     fail(program, "output folder '" + o.out + "' exists and is not empty; choose another --out or pass --overwrite");
   return o;
@@ -140,6 +208,18 @@ inline std::string vec_json(const std::vector<sb::Index>& v) {
   return s + "]";
 }
 
+/// Lets the run bookkeeping (std::string, double) go through the library's archives.
+template <class Archive>
+struct ResultsArchive {
+  Archive& ar;
+  void operator()(const char* name, std::string& s) {
+    std::vector<std::uint8_t> bytes(s.begin(), s.end());
+    ar(name, bytes);
+    s.assign(bytes.begin(), bytes.end());
+  }
+  void operator()(const char* name, double& v) { ar(name, v); }
+};
+
 /// Applies an --ablation to a learner config.
 template <class LearnerConfig>
 void apply_ablation(const std::string& ablation, LearnerConfig& c) {
@@ -157,14 +237,45 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
         const std::string& config_json) {
   namespace fs = std::filesystem;
   fs::create_directories(o.out);
-  { std::ofstream(o.out + "/config.json") << config_json << "\n"; }
   const sb::Index n_episodes = trainer.config().wrapper.episodes_per_task;
-  std::ofstream csv(o.out + "/eval.csv");
-  csv << "iteration,env_steps,wall_seconds,split,success,return_mean";
-  for (sb::Index k = 0; k < n_episodes; ++k) csv << ",return_ep" << k + 1;
-  csv << "\n";
   sb::Rng rng(o.seed);
   sb::Rng eval_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);  // evaluation has its own stream
+  // Everything below is part of a checkpoint, so a resumed run writes the same files.
+  std::string csv;
+  double collect = 0, rl = 0, vae = 0, elapsed_before = 0;
+  sb::EvaluationResult last_train, last_eval;
+  std::map<std::string, sb::EvaluationResult> last_ood;
+  auto archive_results = [&](auto& ar) {
+    ar("csv", csv);
+    ar("collect", collect);
+    ar("rl", rl);
+    ar("vae", vae);
+    ar("elapsed", elapsed_before);
+    for (auto* r : {&last_train, &last_eval}) {
+      ar("success", r->success);
+      ar("return", r->return_mean);
+    }
+    for (const auto& [name, set] : ood) {
+      ar(("ood_success_" + name).c_str(), last_ood[name].success);
+      ar(("ood_return_" + name).c_str(), last_ood[name].return_mean);
+    }
+  };
+  if (!o.resume.empty()) {
+    const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint_path(o.out)), checkpoint_path(o.out).string());
+    std::stringstream state(sections.at("trainer")), log(sections.at("results"));
+    sb::InputArchive ar(state), log_ar(log);
+    ar("trainer", trainer);
+    ar("rng", rng);
+    ar("eval_rng", eval_rng);
+    ResultsArchive<sb::InputArchive> results{log_ar};
+    archive_results(results);
+    std::printf("resumed from %s at iteration %ld\n", checkpoint_path(o.out).c_str(), long(trainer.iteration()));
+  } else {
+    sb::write_file_atomically(fs::path(o.out) / "config.json", config_json + "\n");
+    csv = "iteration,env_steps,wall_seconds,split,success,return_mean";
+    for (sb::Index k = 0; k < n_episodes; ++k) csv += ",return_ep" + std::to_string(k + 1);
+    csv += "\n";
+  }
   const auto& tasks = trainer.tasks();
   const auto train_eval_ids = std::vector<sb::Index>(
       tasks.train_tasks().begin(),
@@ -172,14 +283,13 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
   const auto train_list = trainer.task_list(tasks, train_eval_ids);
   const auto eval_list = trainer.task_list(tasks, tasks.eval_tasks());
   const auto start = std::chrono::steady_clock::now();
-  double collect = 0, rl = 0, vae = 0;
-  sb::EvaluationResult last_train, last_eval;
-  std::map<std::string, sb::EvaluationResult> last_ood;
+  auto elapsed = [&] { return elapsed_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   auto write_row = [&](const std::string& split, const sb::EvaluationResult& r, double secs) {
-    csv << trainer.iteration() << ',' << trainer.env_steps() << ',' << secs << ',' << split << ',' << r.success << ','
+    std::ostringstream row;
+    row << trainer.iteration() << ',' << trainer.env_steps() << ',' << secs << ',' << split << ',' << r.success << ','
         << r.return_mean;
-    for (double v : r.episode_returns) csv << ',' << v;
-    csv << "\n";
+    for (double v : r.episode_returns) row << ',' << v;
+    csv += row.str() + "\n";
   };
   auto write_summary = [&](double secs) {
     Json ood_json;
@@ -193,9 +303,27 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
         .add("ood", ood_json.text(4))
         .num("seconds_collection", collect).num("seconds_rl_updates", rl).num("seconds_vae_updates", vae)
         .str("ablation", o.ablation);
-    std::ofstream(o.out + "/summary.json") << s.text() << "\n";
+    sb::write_file_atomically(fs::path(o.out) / "summary.json", s.text() + "\n");
   };
-  bool done = trainer.config().iterations == 0;
+  auto checkpoint = [&] {
+    std::stringstream state, log;
+    sb::OutputArchive ar(state), log_ar(log);
+    ar("trainer", trainer);
+    ar("rng", rng);
+    ar("eval_rng", eval_rng);
+    const double before = elapsed_before;
+    elapsed_before = elapsed();  // stored as the elapsed time at this checkpoint
+    ResultsArchive<sb::OutputArchive> results{log_ar};
+    archive_results(results);
+    elapsed_before = before;
+    fs::create_directories(fs::path(o.out) / "checkpoints");
+    // "trainer" holds the complete training state (identical for equal runs); "results" the log
+    // and timings, which differ in their wall-clock fields.
+    sb::write_file_atomically(checkpoint_path(o.out),
+                              sb::encode_checkpoint({{"options", options_text(o)}, {"trainer", state.str()},
+                                                     {"results", log.str()}}));
+  };
+  bool done = trainer.iteration() >= trainer.config().iterations;
   while (!done) {
     done = trainer.step(rng);
     const auto& st = trainer.last_stats();
@@ -204,7 +332,7 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
     vae += st.vae_seconds;
     if (!st.finite) std::printf("warning: non-finite values in iteration %ld\n", long(st.iteration));
     if (trainer.iteration() % eval_every == 0 || done) {
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double secs = elapsed();
       last_train = trainer.evaluate(train_list, eval_rng);
       last_eval = trainer.evaluate(eval_list, eval_rng);
       write_row("train", last_train, secs);
@@ -218,7 +346,7 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
         std::snprintf(buf, sizeof buf, " | ood %s %.2f", name.c_str(), r.success);
         ood_text += buf;
       }
-      csv.flush();
+      sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
       std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", long(trainer.iteration()),
                   long(trainer.env_steps()), secs, last_train.success, last_eval.success);
       for (double v : last_eval.episode_returns) std::printf(" %.2f", v);
@@ -227,8 +355,10 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
       std::fflush(stdout);
       write_summary(secs);
     }
+    if (o.checkpoint_every > 0 && (trainer.iteration() % o.checkpoint_every == 0 || done)) checkpoint();
   }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double secs = elapsed();
+  sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
   write_summary(secs);
   const double iters = std::max(1.0, double(trainer.iteration()));
   std::printf("done: %ld iterations in %.1f s (per iteration: collection %.2f s, RL updates %.2f s, VAE updates %.2f s); "

@@ -88,19 +88,34 @@ class BasicReplayBuffer {
   Index obs_dim() const noexcept { return obs_dim_; }
   Index act_dim() const noexcept { return act_dim_; }
 
+  /// Stores only the filled rows; reading restores the same allocation and ring position.
   template <class Archive>
   void serialize(Archive& ar) {
     ar("size", size_);
     ar("next", next_);
     ar("allocated", allocated_);
-    ar("obs", obs_);
-    ar("action", action_);
-    ar("reward", reward_);
-    ar("next_obs", next_obs_);
-    ar("terminal", terminal_);
+    if (size_ < 0 || size_ > capacity_ || allocated_ < size_ || allocated_ > capacity_ || next_ < 0 || next_ >= capacity_)
+      throw SerializationError("ReplayBuffer: inconsistent size " + std::to_string(size_) + " / allocated " +
+                               std::to_string(allocated_) + " / next " + std::to_string(next_));
+    filled("obs", obs_, obs_dim_, ar);
+    filled("action", action_, act_dim_, ar);
+    filled("reward", reward_, 1, ar);
+    filled("next_obs", next_obs_, obs_dim_, ar);
+    filled("terminal", terminal_, 1, ar);
   }
 
  private:
+  template <class Archive>
+  void filled(const char* name, Matrix<S>& storage, Index rows, Archive& ar) {
+    Matrix<S> part;
+    if (storage.cols() >= size_) part = storage.leftCols(size_);
+    ar(name, part);
+    if (part.rows() != rows || part.cols() != size_)
+      throw SerializationError(std::string("ReplayBuffer: entry '") + name + "' has the wrong shape");
+    storage.resize(rows, allocated_);
+    storage.leftCols(size_) = part;
+  }
+
   void grow() {
     const Index target = std::min(capacity_, std::max<Index>(1024, allocated_ * 2));
     obs_.conservativeResize(obs_dim_, target);
