@@ -19,6 +19,7 @@ if(SIMBELIEF_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPE
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+include(GNUInstallDirs)  # before the target: its install interface names CMAKE_INSTALL_INCLUDEDIR
 
 add_library(simbelief INTERFACE)
 add_library(simbelief::simbelief ALIAS simbelief)
@@ -54,7 +55,6 @@ function(simbelief_target_options target)
   endif()
 endfunction()
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS simbelief EXPORT simbeliefTargets)
 install(DIRECTORY include/simbelief DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
