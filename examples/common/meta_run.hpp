@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 namespace example {
 namespace sb = simbelief;
 
@@ -241,12 +243,13 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
   sb::Rng rng(o.seed);
   sb::Rng eval_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);  // evaluation has its own stream
   // Everything below is part of a checkpoint, so a resumed run writes the same files.
-  std::string csv;
+  std::string csv, metrics;
   double collect = 0, rl = 0, vae = 0, elapsed_before = 0;
   sb::EvaluationResult last_train, last_eval;
   std::map<std::string, sb::EvaluationResult> last_ood;
   auto archive_results = [&](auto& ar) {
     ar("csv", csv);
+    ar("metrics", metrics);
     ar("collect", collect);
     ar("rl", rl);
     ar("vae", vae);
@@ -323,6 +326,26 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
                               sb::encode_checkpoint({{"options", options_text(o)}, {"trainer", state.str()},
                                                      {"results", log.str()}}));
   };
+  // One JSON line of training statistics per iteration (the last update of each kind).
+  auto append_metrics = [&](const sb::IterationStats& st) {
+    Json m;
+    m.num("iteration", double(st.iteration)).num("env_steps", double(st.env_steps))
+        .num("q_loss", st.sac.q_loss).num("policy_loss", st.sac.policy_loss).num("alpha", st.sac.alpha)
+        .num("q_mean", st.sac.q_mean).num("log_prob_mean", st.sac.log_prob_mean)
+        .num("critic_grad_norm", st.sac.critic_grad_norm).num("policy_grad_norm", st.sac.policy_grad_norm)
+        .num("transition_loss", st.latent.transition).num("reward_loss", st.latent.reward)
+        .num("inverse_loss", st.latent.inverse).num("dynamics_loss", st.latent.dynamics)
+        .num("bisim_loss", st.latent.bisim).num("latent_kl", st.latent.kl).num("offset_loss", st.latent.offset)
+        .num("latent_grad_norm", st.latent.latent_grad_norm).num("state_encoder_grad_norm", st.latent.state_encoder_grad_norm)
+        .num("elbo_reconstruction", st.elbo.reconstruction).num("elbo_kl", st.elbo.kl).num("elbo", st.elbo.total)
+        .boolean("finite", st.finite);
+    std::string line = m.text(0);
+    for (char& c : line)
+      if (c == '\n') c = ' ';
+    metrics += line + "\n";
+  };
+  const bool terminal = ::isatty(::fileno(stdout)) != 0;
+  const long total_iterations = long(trainer.config().iterations);
   bool done = trainer.iteration() >= trainer.config().iterations;
   while (!done) {
     done = trainer.step(rng);
@@ -330,8 +353,18 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
     collect += st.collection_seconds;
     rl += st.rl_seconds;
     vae += st.vae_seconds;
+    append_metrics(st);
     if (!st.finite) std::printf("warning: non-finite values in iteration %ld\n", long(st.iteration));
+    if (terminal) {  // a live line, overwritten in place; evaluations print their own lines
+      const double secs = elapsed(), per = secs / double(std::max<long>(1, long(trainer.iteration())));
+      std::printf("\r  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %.2f   ",
+                  long(trainer.iteration()), total_iterations, long(trainer.env_steps()),
+                  double(trainer.env_steps()) / std::max(secs, 1e-9), per * double(total_iterations - long(trainer.iteration())),
+                  last_eval.success);
+      std::fflush(stdout);
+    }
     if (trainer.iteration() % eval_every == 0 || done) {
+      if (terminal) std::printf("\r");
       const double secs = elapsed();
       last_train = trainer.evaluate(train_list, eval_rng);
       last_eval = trainer.evaluate(eval_list, eval_rng);
@@ -347,6 +380,7 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
         ood_text += buf;
       }
       sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
+      sb::write_file_atomically(fs::path(o.out) / "metrics.jsonl", metrics);
       std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", long(trainer.iteration()),
                   long(trainer.env_steps()), secs, last_train.success, last_eval.success);
       for (double v : last_eval.episode_returns) std::printf(" %.2f", v);
@@ -359,6 +393,7 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
   }
   const double secs = elapsed();
   sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
+  sb::write_file_atomically(fs::path(o.out) / "metrics.jsonl", metrics);
   write_summary(secs);
   const double iters = std::max(1.0, double(trainer.iteration()));
   std::printf("done: %ld iterations in %.1f s (per iteration: collection %.2f s, RL updates %.2f s, VAE updates %.2f s); "
