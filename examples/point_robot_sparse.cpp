@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
   const example::Options o = example::parse(argc, argv, "results/point_robot_sparse");
   Trainer::Config c = o.preset == "reference" ? reference_preset() : fast_preset();
   if (o.iterations > 0) c.iterations = o.iterations;
+  if (o.rl_updates >= 0) c.rl_updates_per_iteration = o.rl_updates;
+  if (o.vae_updates >= 0) c.vae_updates_per_iteration = o.vae_updates;
   c.threads = o.threads;
   example::apply_ablation(o.ablation, c.learner);
   const long eval_every = o.eval_every > 0 ? o.eval_every : (o.preset == "reference" ? 20 : 10);

@@ -35,6 +35,8 @@ struct Options {
   std::vector<double> ood_radii;
   bool overwrite = false;
   long checkpoint_every = 0;  // 0: no checkpoints
+  long rl_updates = -1;       // -1: the preset's
+  long vae_updates = -1;      // -1: the preset's
   std::string resume;         // a run folder to continue
 };
 
@@ -43,7 +45,8 @@ inline std::string options_text(const Options& o) {
   std::ostringstream os;
   os.precision(17);
   os << "preset=" << o.preset << "\nseed=" << o.seed << "\niterations=" << o.iterations << "\neval_every=" << o.eval_every
-     << "\nablation=" << o.ablation << "\ncheckpoint_every=" << o.checkpoint_every << "\nood=";
+     << "\nablation=" << o.ablation << "\ncheckpoint_every=" << o.checkpoint_every << "\nrl_updates=" << o.rl_updates
+     << "\nvae_updates=" << o.vae_updates << "\nood=";
   for (std::size_t i = 0; i < o.ood_radii.size(); ++i) os << (i ? "," : "") << o.ood_radii[i];
   os << "\n";
   return os.str();
@@ -61,6 +64,8 @@ inline Options options_from_text(const std::string& text, Options base) {
     else if (key == "iterations") base.iterations = std::stol(value);
     else if (key == "eval_every") base.eval_every = std::stol(value);
     else if (key == "ablation") base.ablation = value;
+    else if (key == "rl_updates") base.rl_updates = std::stol(value);
+    else if (key == "vae_updates") base.vae_updates = std::stol(value);
     else if (key == "checkpoint_every" && base.checkpoint_every == 0) base.checkpoint_every = std::stol(value);
     else if (key == "ood") {
       base.ood_radii.clear();
@@ -81,7 +86,8 @@ inline std::filesystem::path checkpoint_path(const std::string& out) {
             << "usage: " << program
             << " [--preset reference|fast] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
                "       [--out DIR] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
-               "       [--ood-radius R]... [--overwrite] [--checkpoint-every K] [--resume DIR] [--checkpoint-digest DIR]\n";
+               "       [--ood-radius R]... [--overwrite] [--checkpoint-every K] [--resume DIR] [--checkpoint-digest DIR]\n"
+               "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n";
   std::exit(2);
 }
 
@@ -131,6 +137,10 @@ inline Options parse(int argc, char** argv, const std::string& default_out) {
       for (const char* k : known) ok = ok || v == k;
       if (!ok) fail(program, "invalid --ablation '" + v + "'");
       o.ablation = v;
+    } else if (flag == "--rl-updates") {
+      o.rl_updates = parse_long(program, flag, v, 0);
+    } else if (flag == "--vae-updates") {
+      o.vae_updates = parse_long(program, flag, v, 0);
     } else if (flag == "--checkpoint-every") {
       o.checkpoint_every = parse_long(program, flag, v, 1);
     } else if (flag == "--resume") {
