@@ -120,12 +120,7 @@ class LatentDynamics {
     const Index n = o.cols(), F = state_dim_, K = latent_dim_, aug = config_.augmented_embedding;
     // g once on [o, o'] (a module caches one forward); the inverse input [g(o), z, g(o'), z'] also
     // holds s+ (top F + K rows) and s'+ (bottom F + K rows).
-    obs2_.resize(obs_dim_, 2 * n);
-    obs2_.leftCols(n) = o;
-    obs2_.rightCols(n) = o_next;
-    const Matrix<S>& encoded = g_.forward(obs2_);
-    g_o_ = encoded.leftCols(n);
-    g_next_ = encoded.rightCols(n);
+    encode_pair(o, o_next, obs2_, g_o_, g_next_, true);
     stack(g_o_, z, g_next_, z_next, inv_in_);
 
     // T_l and L_T. With c = 1/(N F), diff = mu - g(o'):
@@ -192,12 +187,7 @@ class LatentDynamics {
                          ConstMatrixRef<S> z, ConstMatrixRef<S> z_next) {
     check_shapes(o, a, r, o_next, z, z_next);
     const Index n = o.cols();
-    p_obs2_.resize(obs_dim_, 2 * n);
-    p_obs2_.leftCols(n) = o;
-    p_obs2_.rightCols(n) = o_next;
-    const Matrix<S>& encoded = g_.predict(p_obs2_);
-    p_g_o_ = encoded.leftCols(n);
-    p_g_next_ = encoded.rightCols(n);
+    encode_pair(o, o_next, p_obs2_, p_g_o_, p_g_next_, false);
     predict_transition(p_g_o_, z, a, p_mean_, p_std_);
     DynamicsStats stats;
     stats.transition = double((S(0.5) * ((p_mean_ - p_g_next_).array() / p_std_.array()).square() +
@@ -294,6 +284,18 @@ class LatentDynamics {
 
  private:
   enum class Slot { g, t_state, t_action, transition, t_norm, t_head, r_state, r_action, reward, inverse };
+
+  // g on the stacked [o, o'] in one pass (training forward or cache-free predict).
+  void encode_pair(ConstMatrixRef<S> o, ConstMatrixRef<S> o_next, Matrix<S>& stacked, Matrix<S>& g_o, Matrix<S>& g_next,
+                   bool training) {
+    const Index n = o.cols();
+    stacked.resize(obs_dim_, 2 * n);
+    stacked.leftCols(n) = o;
+    stacked.rightCols(n) = o_next;
+    const Matrix<S>& encoded = training ? g_.forward(stacked) : g_.predict(stacked);
+    g_o = encoded.leftCols(n);
+    g_next = encoded.rightCols(n);
+  }
 
   static Config validated(Config c, Dims dims, Index latent_dim) {
     constexpr const char* where = "LatentDynamics::Config";
