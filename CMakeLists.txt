@@ -30,8 +30,30 @@ target_compile_features(simbelief INTERFACE cxx_std_20)
 target_link_libraries(simbelief INTERFACE Eigen3::Eigen)
 
 if(SIMBELIEF_WITH_MUJOCO)
-  message(FATAL_ERROR "SIMBELIEF_WITH_MUJOCO: the MuJoCo adapter is not implemented yet (see the MuJoCo issue); "
-                      "configure with -DSIMBELIEF_WITH_MUJOCO=OFF")
+  # Not REQUIRED, so that the error can name the Debian packages (mujocoConfig.cmake also needs OpenGL).
+  find_package(mujoco 2.2 CONFIG)
+  if(NOT mujoco_FOUND)
+    message(FATAL_ERROR "SIMBELIEF_WITH_MUJOCO=ON but MuJoCo >= 2.2 (CMake package 'mujoco') was not found. "
+                        "On Debian 12: apt-get install -y --no-install-recommends libmujoco-dev libqhull-dev libgl-dev "
+                        "(or configure with -DSIMBELIEF_WITH_MUJOCO=OFF)")
+  endif()
+  # Debian's mujoco::mujoco lists /usr/include/libqhull_r/, which exists only with libqhull-dev; keep
+  # only the include directories that exist, so configure works either way (environments.md §1).
+  get_target_property(_simbelief_mj_inc mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+  if(_simbelief_mj_inc)
+    set(_simbelief_mj_kept "")
+    foreach(_dir IN LISTS _simbelief_mj_inc)
+      if(_dir MATCHES "^\\$<" OR EXISTS "${_dir}")
+        list(APPEND _simbelief_mj_kept "${_dir}")
+      endif()
+    endforeach()
+    set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_simbelief_mj_kept}")
+  endif()
+  # The MuJoCo task suites (headers under include/simbelief/adapters/mujoco/): link this target.
+  add_library(simbelief_mujoco INTERFACE)
+  add_library(simbelief::mujoco ALIAS simbelief_mujoco)
+  target_link_libraries(simbelief_mujoco INTERFACE simbelief mujoco::mujoco)
+  target_compile_definitions(simbelief_mujoco INTERFACE SIMBELIEF_WITH_MUJOCO=1)
 endif()
 if(SIMBELIEF_WITH_BULLET)
   message(FATAL_ERROR "SIMBELIEF_WITH_BULLET: the Bullet adapter is not implemented yet (see the Panda issue); "

@@ -55,3 +55,34 @@ if(SIMBELIEF_BUILD_EXAMPLES)
            $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(resume_after_kill PROPERTIES LABELS learning TIMEOUT 600)
 endif()
+
+# MuJoCo task suites (only with -DSIMBELIEF_WITH_MUJOCO=ON): their own runner, ctest label "mujoco",
+# and a self-compile of every adapter header (the loop above skips /adapters/).
+if(SIMBELIEF_WITH_MUJOCO)
+  file(GLOB SIMBELIEF_MUJOCO_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
+       ${PROJECT_SOURCE_DIR}/include/simbelief/adapters/mujoco/*.hpp)
+  set(mujoco_compile_sources "")
+  foreach(header IN LISTS SIMBELIEF_MUJOCO_HEADERS)
+    string(REPLACE "/" "_" stem ${header})
+    string(REPLACE ".hpp" ".cpp" stem ${stem})
+    set(tu ${CMAKE_CURRENT_BINARY_DIR}/compile/${stem})
+    file(WRITE ${tu}.tmp "#include <${header}>\n#include <${header}>\n")
+    configure_file(${tu}.tmp ${tu} COPYONLY)
+    list(APPEND mujoco_compile_sources ${tu})
+  endforeach()
+  add_library(simbelief_mujoco_header_compile OBJECT ${mujoco_compile_sources})
+  target_link_libraries(simbelief_mujoco_header_compile PRIVATE simbelief::mujoco)
+  simbelief_target_options(simbelief_mujoco_header_compile)
+
+  add_executable(simbelief_mujoco_tests
+    main.cpp
+    adapters/mujoco/test_cheetah_vel_sparse.cpp
+    adapters/mujoco/test_walker_rand_params.cpp
+    adapters/mujoco/test_mujoco_trainer.cpp)
+  target_include_directories(simbelief_mujoco_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(simbelief_mujoco_tests PRIVATE simbelief::mujoco doctest::doctest)
+  simbelief_target_options(simbelief_mujoco_tests)
+  add_dependencies(simbelief_mujoco_tests simbelief_mujoco_header_compile)
+  add_test(NAME mujoco COMMAND simbelief_mujoco_tests)
+  set_tests_properties(mujoco PROPERTIES LABELS mujoco TIMEOUT 300)
+endif()
