@@ -15,3 +15,9 @@ simbelief_add_benchmark(sac_update)
 simbelief_add_benchmark(belief)
 simbelief_add_benchmark(latent_dynamics)
 simbelief_add_benchmark(meta_trainer)
+
+# Env steps/s of the MuJoCo task suites, adapter beside a raw mj_step loop (-DSIMBELIEF_WITH_MUJOCO=ON).
+if(SIMBELIEF_WITH_MUJOCO)
+  simbelief_add_benchmark(mujoco)
+  target_link_libraries(bench_mujoco PRIVATE simbelief::mujoco)
+endif()

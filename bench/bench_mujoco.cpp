@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: MIT
+// Env steps per second of the MuJoCo task suites through the adapter (CheetahVelSparse,
+// WalkerRandParams) beside a raw mj_step loop on the same compiled model in the same run.
+//
+// Both loops do the same physics work per env step: write 6 controls, frame_skip mj_step calls, read
+// x for the velocity, and an env-style reset (mj_resetData, noise, mj_forward) every H = 200 steps.
+// The adapter adds argument checks, clipping, the reward and the observation. Actions are drawn before
+// the timed loop. BM_*_Interleaved alternates 1000-step blocks of both loops, so load changes on a
+// shared machine hit both equally; its counter `overhead` = adapter time / raw time - 1 (target <= 0.10).
+#include <benchmark/benchmark.h>
+#include <simbelief/adapters/mujoco/mujoco.hpp>
+
+#include <chrono>
+#include <vector>
+
+namespace sb = simbelief;
+
+namespace {
+constexpr int kHorizon = 200;
+
+std::vector<Eigen::VectorXd> make_actions(int n) {
+  sb::Rng rng(7);
+  std::vector<Eigen::VectorXd> actions(std::size_t(n), Eigen::VectorXd(6));
+  for (auto& a : actions)
+    for (int i = 0; i < 6; ++i) a[i] = sb::uniform(rng, -1.0, 1.0);
+  return actions;
+}
+
+// The raw loop's reset: the same work as the adapters' (noise per the env's own rule).
+template <class Env>
+void raw_reset(sb::MujocoSim& sim, sb::Rng& rng);
+template <>
+void raw_reset<sb::CheetahVelSparse>(sb::MujocoSim& sim, sb::Rng& rng) {
+  mjModel* m = sim.model();
+  mjData* d = sim.data();
+  mj_resetData(m, d);
+  for (int i = 0; i < m->nq; ++i) d->qpos[i] = m->qpos0[i] + sb::uniform(rng, -0.1, 0.1);
+  for (int i = 0; i < m->nv; ++i) d->qvel[i] = 0.1 * sb::standard_normal(rng);
+  mj_forward(m, d);
+}
+template <>
+void raw_reset<sb::WalkerRandParams>(sb::MujocoSim& sim, sb::Rng& rng) {
+  mjModel* m = sim.model();
+  mjData* d = sim.data();
+  mj_resetData(m, d);
+  for (int i = 0; i < m->nq; ++i) d->qpos[i] = m->qpos0[i] + sb::uniform(rng, -0.005, 0.005);
+  for (int i = 0; i < m->nv; ++i) d->qvel[i] = sb::uniform(rng, -0.005, 0.005);
+  mj_forward(m, d);
+}
+
+// Runs `n` env steps starting at action index `k` through the raw loop.
+template <class Env>
+double raw_block(sb::MujocoSim& sim, int frame_skip, const std::vector<Eigen::VectorXd>& actions, std::size_t& k,
+                 int& t, sb::Rng& rng, int n) {
+  const mjModel* m = sim.model();
+  mjData* d = sim.data();
+  double sink = 0;
+  for (int s = 0; s < n; ++s) {
+    if (t == kHorizon) {
+      raw_reset<Env>(sim, rng);
+      t = 0;
+    }
+    const Eigen::VectorXd& a = actions[k++ % actions.size()];
+    for (int i = 0; i < 6; ++i) d->ctrl[i] = a[i];
+    const double x0 = d->qpos[0];
+    for (int f = 0; f < frame_skip; ++f) mj_step(m, d);
+    sink += d->qpos[0] - x0;
+    ++t;
+  }
+  return sink;
+}
+
+template <class Env>
+double adapter_block(Env& env, const std::vector<Eigen::VectorXd>& actions, std::size_t& k, int& t, sb::Rng& rng,
+                     int n) {
+  double sink = 0;
+  for (int s = 0; s < n; ++s) {
+    if (t == kHorizon) {
+      env.reset(rng);
+      t = 0;
+    }
+    sink += env.step(actions[k++ % actions.size()]).reward;
+    ++t;
+  }
+  return sink + env.observation()[0];
+}
+
+template <class Env>
+void BM_Adapter(benchmark::State& state) {
+  Env env;
+  const auto actions = make_actions(4096);
+  sb::Rng rng(1);
+  env.reset(rng);
+  std::size_t k = 0;
+  int t = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(adapter_block(env, actions, k, t, rng, 1000));
+  state.SetItemsProcessed(state.iterations() * 1000);
+}
+
+template <class Env>
+void BM_Raw(benchmark::State& state) {
+  Env env;  // only for its compiled model: the raw loop never calls the adapter
+  sb::MujocoSim sim = env.sim();
+  const int frame_skip = env.config().frame_skip;
+  const auto actions = make_actions(4096);
+  sb::Rng rng(1);
+  raw_reset<Env>(sim, rng);
+  std::size_t k = 0;
+  int t = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(raw_block<Env>(sim, frame_skip, actions, k, t, rng, 1000));
+  state.SetItemsProcessed(state.iterations() * 1000);
+}
+
+template <class Env>
+void BM_Interleaved(benchmark::State& state) {
+  Env env;
+  sb::MujocoSim sim = env.sim();
+  const int frame_skip = env.config().frame_skip;
+  const auto actions = make_actions(4096);
+  sb::Rng rng_a(1), rng_r(1);
+  env.reset(rng_a);
+  raw_reset<Env>(sim, rng_r);
+  std::size_t ka = 0, kr = 0;
+  int ta = 0, tr = 0;
+  double adapter_s = 0, raw_s = 0;
+  using clock = std::chrono::steady_clock;
+  for (auto _ : state) {
+    const auto t0 = clock::now();
+    benchmark::DoNotOptimize(raw_block<Env>(sim, frame_skip, actions, kr, tr, rng_r, 1000));
+    const auto t1 = clock::now();
+    benchmark::DoNotOptimize(adapter_block(env, actions, ka, ta, rng_a, 1000));
+    const auto t2 = clock::now();
+    raw_s += std::chrono::duration<double>(t1 - t0).count();
+    adapter_s += std::chrono::duration<double>(t2 - t1).count();
+  }
+  const double steps = double(state.iterations()) * 1000;
+  state.counters["raw_steps_per_s"] = steps / raw_s;
+  state.counters["adapter_steps_per_s"] = steps / adapter_s;
+  state.counters["overhead"] = adapter_s / raw_s - 1.0;
+}
+}  // namespace
+
+BENCHMARK(BM_Raw<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Raw")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Adapter<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Adapter")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Interleaved<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Raw<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Raw")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Adapter<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Adapter")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Interleaved<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+BENCHMARK_MAIN();
