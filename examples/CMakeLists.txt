@@ -1,7 +1,9 @@
 # Each example is one program; simulator examples are added only when their option is ON.
+# The examples' JSON configs (examples/common/config_json.hpp) use nlohmann-json; the library does not.
+find_package(nlohmann_json 3 REQUIRED)
 function(simbelief_add_example name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE simbelief::simbelief)
+  target_link_libraries(${name} PRIVATE simbelief::simbelief nlohmann_json::nlohmann_json)
   simbelief_target_options(${name})
 endfunction()
 

@@ -1,11 +1,17 @@
 // SPDX-License-Identifier: MIT
-// Shared driver of the per-environment SimBelief examples: flag parsing, presets hook, progress
-// lines, and the output files (config.json, eval.csv, summary.json). Examples only supply the task
-// family and the presets.
+// Shared driver of the per-environment SimBelief examples: flags, JSON configs (--config,
+// --dump-config), training with progress lines, checkpoints and exact resume, belief/trajectory
+// dumps, evaluation-only runs, and the output files (config.json, eval.csv, metrics.jsonl,
+// summary.json, dumps/). An example supplies only an Example<Tasks, Env>: its presets, its task
+// family, its OOD task sets and the environment-specific part of the config (a struct with a
+// describe() overload, see config_json.hpp). See docs/workflow.md.
 #pragma once
+#include "config_json.hpp"
+
 #include <simbelief/simbelief.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +21,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -23,71 +30,105 @@
 
 namespace example {
 namespace sb = simbelief;
+namespace fs = std::filesystem;
 
-struct Options {
+/// The run-level part of a config ("run" in config.json).
+struct RunConfig {
   std::string preset = "fast";
   std::uint64_t seed = 1;
-  long iterations = -1;  // -1: the preset's
-  long eval_every = -1;
-  long threads = 2;
-  std::string out;
+  long eval_every = -1;          ///< -1: the preset's
   std::string ablation = "none";
-  std::vector<double> ood_radii;
-  bool overwrite = false;
-  long checkpoint_every = 0;  // 0: no checkpoints
-  long rl_updates = -1;       // -1: the preset's
-  long vae_updates = -1;      // -1: the preset's
-  std::string resume;         // a run folder to continue
+  long checkpoint_every = 0;     ///< 0: no checkpoints
+  bool dump_beliefs = false;     ///< per-step trajectories and beliefs at every evaluation (dumps/)
+};
+template <class V, class C>
+  requires std::same_as<std::remove_const_t<C>, RunConfig>
+void describe(V& v, C& c) {
+  v("preset", c.preset);
+  v("seed", c.seed);
+  v("eval_every", c.eval_every);
+  v("ablation", c.ablation);
+  v("checkpoint_every", c.checkpoint_every);
+  v("dump_beliefs", c.dump_beliefs);
+}
+
+inline const std::vector<std::string>& ablations() {
+  static const std::vector<std::string> known{"none", "latent-off", "inverse-off", "no-offset", "offset-outside",
+                                              "offset-inside"};
+  return known;
+}
+
+/// Applies an --ablation to a learner config (idempotent: it sets fields to fixed values).
+template <class LearnerConfig>
+void apply_ablation(const std::string& ablation, LearnerConfig& c) {
+  if (ablation == "latent-off") c.latent_belief = false;
+  else if (ablation == "inverse-off") c.inverse_dynamics = false;
+  else if (ablation == "no-offset") c.belief.offset = sb::OffsetMode::none;
+  else if (ablation == "offset-outside") c.belief.offset = sb::OffsetMode::outside;
+  else if (ablation == "offset-inside") c.belief.offset = sb::OffsetMode::inside;
+}
+
+/// What an example supplies. Env is the environment-specific part of the config ("tasks" in
+/// config.json); it needs a describe() overload (found by argument-dependent lookup).
+template <class TasksT, class EnvT>
+struct Example {
+  using Tasks = TasksT;
+  using Env = EnvT;
+  using Trainer = sb::MetaTrainer<Tasks>;
+  using TrainerConfig = typename Trainer::Config;
+  using OodSets = std::vector<std::pair<std::string, Tasks>>;
+
+  std::string program;      ///< e.g. "point_robot_sparse" (messages, usage)
+  std::string environment;  ///< e.g. "PointRobotSparse" (config.json's "environment", checked on load)
+  std::string default_out;  ///< --out when not given
+  std::vector<std::pair<std::string, std::function<TrainerConfig()>>> presets;  ///< the first is the default
+  std::function<long(const std::string& preset)> default_eval_every;
+  Env env{};                ///< the default environment part
+  /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
+  /// them (they replace the file's values) and throws std::invalid_argument for a bad value.
+  std::vector<std::string> env_flags;
+  std::string env_usage;
+  std::function<void(const std::string&, const std::vector<std::string>&, Env&)> apply_env_flag;
+  std::function<Tasks(const Env&, sb::Rng&)> make_tasks;   ///< the task set and split from the seed's stream
+  std::function<OodSets(const Env&, const Tasks&)> make_ood;
+  /// The task's parameters for the dumps (default: the entries of an Eigen vector task).
+  std::function<std::vector<double>(const typename Tasks::Task&)> task_parameters;
 };
 
-/// The options that define a run, as stored in its checkpoints (key=value lines).
-inline std::string options_text(const Options& o) {
-  std::ostringstream os;
-  os.precision(17);
-  os << "preset=" << o.preset << "\nseed=" << o.seed << "\niterations=" << o.iterations << "\neval_every=" << o.eval_every
-     << "\nablation=" << o.ablation << "\ncheckpoint_every=" << o.checkpoint_every << "\nrl_updates=" << o.rl_updates
-     << "\nvae_updates=" << o.vae_updates << "\nood=";
-  for (std::size_t i = 0; i < o.ood_radii.size(); ++i) os << (i ? "," : "") << o.ood_radii[i];
-  os << "\n";
-  return os.str();
+/// The flags that are not part of the config.
+struct Cli {
+  std::string out;
+  bool overwrite = false;
+  std::string config_file;
+  bool dump_config = false;
+  std::string resume;
+  std::string eval_only;
+  long episodes = -1;  ///< eval-only: episodes per meta-episode (-1: the trained N)
+  std::string export_policy;
+  // Config overrides given as flags (they replace the file's values).
+  std::optional<std::string> preset, ablation;
+  std::optional<std::uint64_t> seed;
+  std::optional<long> iterations, eval_every, threads, rl_updates, vae_updates, checkpoint_every;
+  bool dump_beliefs = false;
+  std::map<std::string, std::vector<std::string>> env_values;
+};
+
+inline fs::path checkpoint_path(const std::string& out) { return fs::path(out) / "checkpoints" / "latest.ckpt"; }
+
+/// A checkpoint file, or a run folder holding checkpoints/latest.ckpt.
+inline fs::path resolve_checkpoint(const std::string& path) {
+  return fs::is_directory(path) ? checkpoint_path(path) : fs::path(path);
 }
 
-inline Options options_from_text(const std::string& text, Options base) {
-  std::istringstream is(text);
-  std::string line;
-  while (std::getline(is, line)) {
-    const auto eq = line.find('=');
-    if (eq == std::string::npos) continue;
-    const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
-    if (key == "preset") base.preset = value;
-    else if (key == "seed") base.seed = std::stoull(value);
-    else if (key == "iterations") base.iterations = std::stol(value);
-    else if (key == "eval_every") base.eval_every = std::stol(value);
-    else if (key == "ablation") base.ablation = value;
-    else if (key == "rl_updates") base.rl_updates = std::stol(value);
-    else if (key == "vae_updates") base.vae_updates = std::stol(value);
-    else if (key == "checkpoint_every" && base.checkpoint_every == 0) base.checkpoint_every = std::stol(value);
-    else if (key == "ood") {
-      base.ood_radii.clear();
-      std::istringstream list(value);
-      std::string item;
-      while (std::getline(list, item, ',')) base.ood_radii.push_back(std::stod(item));
-    }
-  }
-  return base;
-}
-
-inline std::filesystem::path checkpoint_path(const std::string& out) {
-  return std::filesystem::path(out) / "checkpoints" / "latest.ckpt";
-}
-
-[[noreturn]] inline void fail(const std::string& program, const std::string& message) {
+[[noreturn]] inline void fail(const std::string& program, const std::string& message, const std::string& env_usage = "") {
   std::cerr << program << ": " << message << "\n"
             << "usage: " << program
-            << " [--preset reference|fast] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
-               "       [--out DIR] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
-               "       [--ood-radius R]... [--overwrite] [--checkpoint-every K] [--resume DIR] [--checkpoint-digest DIR]\n"
+            << " [--preset NAME] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
+               "       [--out DIR] [--overwrite] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
+               "       [--config FILE] [--dump-config] [--dump-beliefs] [--checkpoint-every K] [--resume DIR]\n"
+               "       [--eval-only CHECKPOINT|RUN_DIR [--episodes K]] [--checkpoint-digest DIR] [--export-policy FILE]\n"
                "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n";
+  if (!env_usage.empty()) std::cerr << "       " << env_usage << "\n";
   std::exit(2);
 }
 
@@ -102,122 +143,174 @@ inline long parse_long(const std::string& program, const std::string& flag, cons
   }
 }
 
-using fs_path = std::filesystem::path;
+/// A positive finite number (for environment flags).
+inline double parse_positive(const std::string& flag, const std::string& v) {
+  try {
+    std::size_t used = 0;
+    const double r = std::stod(v, &used);
+    if (used == v.size() && r > 0 && std::isfinite(r)) return r;
+  } catch (const std::exception&) {
+  }
+  throw std::invalid_argument("invalid value '" + v + "' for " + flag + " (a positive number)");
+}
 
-inline Options parse(int argc, char** argv, const std::string& default_out) {
-  const std::string program = std::filesystem::path(argv[0]).filename().string();
-  Options o;
-  o.out = default_out;
+template <class Ex>
+Cli parse_cli(int argc, char** argv, const Ex& ex) {
+  const std::string& program = ex.program;
+  Cli c;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--overwrite") {
-      o.overwrite = true;
-      continue;
-    }
-    if (flag == "--help" || flag == "-h") fail(program, "help");
-    if (i + 1 >= argc) fail(program, "missing value after " + flag);
+    if (flag == "--overwrite") { c.overwrite = true; continue; }
+    if (flag == "--dump-config") { c.dump_config = true; continue; }
+    if (flag == "--dump-beliefs") { c.dump_beliefs = true; continue; }
+    if (flag == "--help" || flag == "-h") fail(program, "help", ex.env_usage);
+    if (i + 1 >= argc) fail(program, "missing value after " + flag, ex.env_usage);
     const std::string v = argv[++i];
     if (flag == "--preset") {
-      if (v != "reference" && v != "fast") fail(program, "invalid --preset '" + v + "' (reference or fast)");
-      o.preset = v;
-    } else if (flag == "--seed") {
-      o.seed = std::uint64_t(parse_long(program, flag, v, 0));
-    } else if (flag == "--iterations") {
-      o.iterations = parse_long(program, flag, v, 1);
-    } else if (flag == "--eval-every") {
-      o.eval_every = parse_long(program, flag, v, 1);
-    } else if (flag == "--threads") {
-      o.threads = parse_long(program, flag, v, 1);
-      if (o.threads > 2) fail(program, "invalid --threads " + v + " (1 or 2)");
-    } else if (flag == "--out") {
-      o.out = v;
-    } else if (flag == "--ablation") {
-      static const char* known[] = {"none", "latent-off", "inverse-off", "no-offset", "offset-outside", "offset-inside"};
       bool ok = false;
-      for (const char* k : known) ok = ok || v == k;
+      std::string names;
+      for (const auto& [name, make] : ex.presets) {
+        ok = ok || name == v;
+        names += (names.empty() ? "" : ", ") + name;
+      }
+      if (!ok) fail(program, "invalid --preset '" + v + "' (" + names + ")");
+      c.preset = v;
+    } else if (flag == "--seed") c.seed = std::uint64_t(parse_long(program, flag, v, 0));
+    else if (flag == "--iterations") c.iterations = parse_long(program, flag, v, 1);
+    else if (flag == "--eval-every") c.eval_every = parse_long(program, flag, v, 1);
+    else if (flag == "--threads") {
+      c.threads = parse_long(program, flag, v, 1);
+      if (*c.threads > 2) fail(program, "invalid --threads " + v + " (1 or 2)");
+    } else if (flag == "--out") c.out = v;
+    else if (flag == "--ablation") {
+      bool ok = false;
+      for (const auto& k : ablations()) ok = ok || v == k;
       if (!ok) fail(program, "invalid --ablation '" + v + "'");
-      o.ablation = v;
-    } else if (flag == "--rl-updates") {
-      o.rl_updates = parse_long(program, flag, v, 0);
-    } else if (flag == "--vae-updates") {
-      o.vae_updates = parse_long(program, flag, v, 0);
-    } else if (flag == "--checkpoint-every") {
-      o.checkpoint_every = parse_long(program, flag, v, 1);
-    } else if (flag == "--resume") {
-      o.resume = v;
-    } else if (flag == "--checkpoint-digest") {
+      c.ablation = v;
+    } else if (flag == "--rl-updates") c.rl_updates = parse_long(program, flag, v, 0);
+    else if (flag == "--vae-updates") c.vae_updates = parse_long(program, flag, v, 0);
+    else if (flag == "--checkpoint-every") c.checkpoint_every = parse_long(program, flag, v, 1);
+    else if (flag == "--resume") c.resume = v;
+    else if (flag == "--config") c.config_file = v;
+    else if (flag == "--eval-only") c.eval_only = v;
+    else if (flag == "--episodes") c.episodes = parse_long(program, flag, v, 1);
+    else if (flag == "--export-policy") c.export_policy = v;
+    else if (flag == "--checkpoint-digest") {
       // Prints a checksum of the training state in DIR's checkpoint (tests compare runs with it).
-      const fs_path ckpt = checkpoint_path(v);
+      const fs::path ckpt = resolve_checkpoint(v);
       try {
-        const auto sections = simbelief::decode_checkpoint(simbelief::read_file(ckpt), ckpt.string());
-        std::printf("trainer %016llx\n", static_cast<unsigned long long>(simbelief::fnv1a64(sections.at("trainer"))));
+        const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
+        std::printf("trainer %016llx\n", static_cast<unsigned long long>(sb::fnv1a64(sections.at("trainer"))));
         std::exit(0);
       } catch (const std::exception& e) {
         fail(program, e.what());
       }
-    } else if (flag == "--ood-radius") {
-      try {
-        std::size_t used = 0;
-        const double r = std::stod(v, &used);
-        if (used != v.size() || !(r > 0) || !std::isfinite(r)) throw std::invalid_argument("r");
-        o.ood_radii.push_back(r);
-      } catch (const std::exception&) {
-        fail(program, "invalid value '" + v + "' for --ood-radius (a positive number)");
-      }
+    } else if (std::find(ex.env_flags.begin(), ex.env_flags.end(), flag) != ex.env_flags.end()) {
+      c.env_values[flag].push_back(v);
     } else {
-      fail(program, "unknown flag " + flag);
+      fail(program, "unknown flag " + flag, ex.env_usage);
     }
   }
-  namespace fs = std::filesystem;
-  if (!o.resume.empty()) {
-    // The run's own options come from its checkpoint; only --threads and --checkpoint-every may change.
-    const fs::path ckpt = checkpoint_path(o.resume);
-    try {
-      const auto sections = simbelief::decode_checkpoint(simbelief::read_file(ckpt), ckpt.string());
-      Options resumed = options_from_text(sections.at("options"), o);
-      resumed.out = o.resume;
-      return resumed;
-    } catch (const std::exception& e) {
-      fail(program, std::string("cannot resume from '") + o.resume + "': " + e.what());
-    }
-  }
-  if (fs::exists(o.out) && !fs::is_empty(o.out) && !o.overwrite)
-    fail(program, "output folder '" + o.out + "' exists and is not empty; choose another --out or pass --overwrite");
-  return o;
+  const int modes = int(!c.resume.empty()) + int(!c.eval_only.empty()) + int(!c.config_file.empty());
+  if (modes > 1) fail(program, "--resume, --eval-only and --config exclude each other (a checkpoint holds its config)");
+  if (c.episodes > 0 && c.eval_only.empty()) fail(program, "--episodes is for --eval-only");
+  return c;
 }
 
-/// Minimal JSON object writer for flat key/value dumps.
-class Json {
- public:
-  Json& add(const std::string& key, const std::string& raw) {
-    items_.emplace_back(key, raw);
-    return *this;
-  }
-  Json& num(const std::string& key, double v) {
-    std::ostringstream os;
-    os.precision(10);
-    if (std::isfinite(v)) os << v;
-    else os << "null";
-    return add(key, os.str());
-  }
-  Json& str(const std::string& key, const std::string& v) { return add(key, "\"" + v + "\""); }
-  Json& boolean(const std::string& key, bool v) { return add(key, v ? "true" : "false"); }
-  std::string text(int indent = 2) const {
-    std::string pad(std::size_t(indent), ' ');
-    std::string s = "{\n";
-    for (std::size_t i = 0; i < items_.size(); ++i)
-      s += pad + "\"" + items_[i].first + "\": " + items_[i].second + (i + 1 < items_.size() ? ",\n" : "\n");
-    return s + std::string(std::size_t(indent > 2 ? indent - 2 : 0), ' ') + "}";
-  }
-
- private:
-  std::vector<std::pair<std::string, std::string>> items_;
+/// The effective configuration of a run: what config.json holds.
+template <class Ex>
+struct Effective {
+  RunConfig run;
+  typename Ex::Env env;
+  typename Ex::TrainerConfig trainer;
 };
 
-inline std::string vec_json(const std::vector<sb::Index>& v) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
-  return s + "]";
+template <class Ex>
+Json config_document(const Ex& ex, const Effective<Ex>& e) {
+  Json j = Json::object();
+  j["format"] = "simbelief-config/1";
+  j["environment"] = ex.environment;
+  j["run"] = to_json(e.run);
+  j["tasks"] = to_json(e.env);
+  j["trainer"] = to_json(e.trainer);
+  return j;
+}
+
+template <class Ex>
+typename Ex::TrainerConfig preset_config(const Ex& ex, const std::string& name) {
+  for (const auto& [n, make] : ex.presets)
+    if (n == name) return make();
+  throw ConfigFileError("run.preset: unknown preset \"" + name + "\"");
+}
+
+/// Preset (flag, else the document's, else the example's first), then the document's values, then
+/// the flags. `what` names the document in messages.
+template <class Ex>
+Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, const std::string& what) {
+  Effective<Ex> e;
+  e.env = ex.env;
+  e.run.preset = ex.presets.front().first;
+  try {
+    if (doc) {
+      if (!doc->is_object()) throw ConfigFileError("expected a JSON object at the top level");
+      JsonReader top(*doc, "");
+      std::string format = "simbelief-config/1", environment = ex.environment;
+      top("format", format);
+      if (format != "simbelief-config/1") throw ConfigFileError("format: unsupported \"" + format + "\" (simbelief-config/1)");
+      top("environment", environment);
+      if (environment != ex.environment)
+        throw ConfigFileError("environment: \"" + environment + "\" is not this program's (\"" + ex.environment + "\")");
+      top("run", e.run);
+      if (cli.preset) e.run.preset = *cli.preset;
+      e.trainer = preset_config(ex, e.run.preset);
+      top("tasks", e.env);
+      top("trainer", e.trainer);
+      top.finish();
+    } else {
+      if (cli.preset) e.run.preset = *cli.preset;
+      e.trainer = preset_config(ex, e.run.preset);
+    }
+    bool ok = false;
+    for (const auto& k : ablations()) ok = ok || e.run.ablation == k;
+    if (!ok) throw ConfigFileError("run.ablation: unknown ablation \"" + e.run.ablation + "\"");
+  } catch (const ConfigFileError& err) {
+    fail(ex.program, "invalid config " + what + ": " + err.what());
+  } catch (const Json::exception& err) {
+    fail(ex.program, "invalid config " + what + ": " + err.what());
+  }
+  if (cli.seed) e.run.seed = *cli.seed;
+  if (cli.eval_every) e.run.eval_every = *cli.eval_every;
+  if (cli.ablation) e.run.ablation = *cli.ablation;
+  if (cli.checkpoint_every) e.run.checkpoint_every = *cli.checkpoint_every;
+  if (cli.dump_beliefs) e.run.dump_beliefs = true;
+  if (cli.iterations) e.trainer.iterations = *cli.iterations;
+  if (cli.rl_updates) e.trainer.rl_updates_per_iteration = *cli.rl_updates;
+  if (cli.vae_updates) e.trainer.vae_updates_per_iteration = *cli.vae_updates;
+  if (cli.threads) e.trainer.threads = *cli.threads;
+  else if (!doc) e.trainer.threads = 2;
+  for (const auto& [flag, values] : cli.env_values) {
+    try {
+      ex.apply_env_flag(flag, values, e.env);
+    } catch (const std::exception& err) {
+      fail(ex.program, err.what(), ex.env_usage);
+    }
+  }
+  if (e.run.eval_every < 0) e.run.eval_every = ex.default_eval_every(e.run.preset);
+  if (e.run.eval_every < 1) fail(ex.program, "invalid config " + what + ": run.eval_every must be >= 1, got " + std::to_string(e.run.eval_every));
+  if (e.run.checkpoint_every < 0)
+    fail(ex.program, "invalid config " + what + ": run.checkpoint_every must be >= 0, got " + std::to_string(e.run.checkpoint_every));
+  apply_ablation(e.run.ablation, e.trainer.learner);
+  return e;
+}
+
+inline Json read_json_file(const std::string& program, const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(program, "cannot read config file '" + path + "'");
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception& e) {
+    fail(program, "config file '" + path + "' is not valid JSON: " + e.what());
+  }
 }
 
 /// Lets the run bookkeeping (std::string, double) go through the library's archives.
@@ -232,23 +325,110 @@ struct ResultsArchive {
   void operator()(const char* name, double& v) { ar(name, v); }
 };
 
-/// Applies an --ablation to a learner config.
-template <class LearnerConfig>
-void apply_ablation(const std::string& ablation, LearnerConfig& c) {
-  if (ablation == "latent-off") c.latent_belief = false;
-  else if (ablation == "inverse-off") c.inverse_dynamics = false;
-  else if (ablation == "no-offset") c.belief.offset = sb::OffsetMode::none;
-  else if (ablation == "offset-outside") c.belief.offset = sb::OffsetMode::outside;
-  else if (ablation == "offset-inside") c.belief.offset = sb::OffsetMode::inside;
+/// Per-step trajectories and beliefs of evaluations, as CSV (docs/workflow.md lists the columns).
+class BeliefDump {
+ public:
+  template <class Task>
+  static std::vector<double> default_parameters(const Task& task) {
+    if constexpr (requires { task.size(); task[0]; }) {
+      std::vector<double> p;
+      for (Eigen::Index i = 0; i < Eigen::Index(task.size()); ++i) p.push_back(double(task[i]));
+      return p;
+    } else {
+      return {};
+    }
+  }
+
+  template <class S>
+  void add(long iteration, const std::string& split, sb::Index task_id, const std::vector<double>& params,
+           const sb::EvaluationStep<S>& s) {
+    const auto& obs = *s.observation;
+    const auto& act = *s.action;
+    const sb::Index k = s.mu_r->rows();
+    if (header_.empty()) {
+      std::string h = "iteration,split,task_id";
+      for (std::size_t i = 0; i < params.size(); ++i) h += ",task_" + std::to_string(i);
+      h += ",episode,step";
+      for (sb::Index i = 0; i < obs.size(); ++i) h += ",state_" + std::to_string(i);
+      for (sb::Index i = 0; i < act.size(); ++i) h += ",action_" + std::to_string(i);
+      h += ",reward,success";
+      for (const char* name : {"mu_r", "logvar_r", "mu_l", "logvar_l", "mu_mix", "logvar_mix"})
+        for (sb::Index i = 0; i < k; ++i) h += std::string(",") + name + "_" + std::to_string(i);
+      header_ = h + "\n";
+      params_ = params.size();
+    }
+    if (params.size() != params_) throw std::logic_error("BeliefDump: tasks with different parameter counts");
+    char buf[64];
+    std::string row = std::to_string(iteration) + "," + split + "," + std::to_string(task_id);
+    auto num = [&](double x) {
+      std::snprintf(buf, sizeof buf, ",%.7g", x);
+      row += buf;
+    };
+    for (double p : params) num(p);
+    row += "," + std::to_string(s.episode) + "," + std::to_string(s.step);
+    for (sb::Index i = 0; i < obs.size(); ++i) num(obs[i]);
+    for (sb::Index i = 0; i < act.size(); ++i) num(act[i]);
+    num(s.result->reward);
+    row += s.result->success ? ",1" : ",0";
+    for (const auto* m : {s.mu_r, s.logvar_r, s.mu_l, s.logvar_l, &s.mu_mix, &s.logvar_mix})
+      for (sb::Index i = 0; i < k; ++i) num(double((*m)(i, 0)));
+    rows_ += row + "\n";
+  }
+  bool empty() const { return rows_.empty(); }
+  std::string text() const { return header_ + rows_; }
+  void clear() { rows_.clear(); }
+
+ private:
+  std::string header_, rows_;
+  std::size_t params_ = 0;
+};
+
+/// Evaluates `ids` of `set` (one meta-episode each, `episodes` episodes), recording every step
+/// into `dump` when it is given.
+template <class Ex>
+sb::EvaluationResult evaluate_split(const Ex& ex, typename Ex::Trainer& trainer, const typename Ex::Tasks& set,
+                                    const std::vector<sb::Index>& ids, sb::Rng& rng, sb::Index episodes,
+                                    BeliefDump* dump, long iteration, const std::string& split) {
+  const auto list = trainer.task_list(set, ids);
+  if (!dump) return trainer.evaluate(list, rng, episodes, [](const auto&) {});
+  std::vector<std::vector<double>> params;
+  for (const auto& t : list) params.push_back(ex.task_parameters ? ex.task_parameters(t) : BeliefDump::default_parameters(t));
+  return trainer.evaluate(list, rng, episodes, [&](const auto& s) {
+    dump->add(iteration, split, ids[std::size_t(s.task)], params[std::size_t(s.task)], s);
+  });
+}
+
+inline Json result_json(const sb::EvaluationResult& r) {
+  Json j = Json::object();
+  j["success"] = r.success;
+  j["return"] = r.return_mean;
+  j["episode_returns"] = r.episode_returns;
+  j["tasks"] = r.tasks;
+  return j;
+}
+
+inline std::string csv_header(sb::Index episodes) {
+  std::string csv = "iteration,env_steps,wall_seconds,split,success,return_mean";
+  for (sb::Index k = 0; k < episodes; ++k) csv += ",return_ep" + std::to_string(k + 1);
+  return csv + "\n";
+}
+
+inline std::string csv_row(long iteration, long env_steps, double secs, const std::string& split,
+                           const sb::EvaluationResult& r) {
+  std::ostringstream row;
+  row << iteration << ',' << env_steps << ',' << secs << ',' << split << ',' << r.success << ',' << r.return_mean;
+  for (double v : r.episode_returns) row << ',' << v;
+  return row.str() + "\n";
 }
 
 /// Trains, evaluates every `eval_every` iterations (and at the end), prints one progress line per
-/// evaluation and writes eval.csv and summary.json as it goes (so a killed run keeps its results).
-template <class Trainer, class TaskSet>
-int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<std::pair<std::string, TaskSet>>& ood,
-        const std::string& config_json) {
-  namespace fs = std::filesystem;
-  fs::create_directories(o.out);
+/// evaluation and writes eval.csv, metrics.jsonl, summary.json (and dumps/) as it goes, so a
+/// killed run keeps its results; checkpoints every `checkpoint_every` iterations.
+template <class Ex>
+int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
+          const std::string& out, bool resume, const std::string& config_text) {
+  const RunConfig& o = e.run;
+  fs::create_directories(out);
   const sb::Index n_episodes = trainer.config().wrapper.episodes_per_task;
   sb::Rng rng(o.seed);
   sb::Rng eval_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);  // evaluation has its own stream
@@ -273,8 +453,8 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
       ar(("ood_return_" + name).c_str(), last_ood[name].return_mean);
     }
   };
-  if (!o.resume.empty()) {
-    const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint_path(o.out)), checkpoint_path(o.out).string());
+  if (resume) {
+    const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint_path(out)), checkpoint_path(out).string());
     std::stringstream state(sections.at("trainer")), log(sections.at("results"));
     sb::InputArchive ar(state), log_ar(log);
     ar("trainer", trainer);
@@ -282,41 +462,37 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
     ar("eval_rng", eval_rng);
     ResultsArchive<sb::InputArchive> results{log_ar};
     archive_results(results);
-    std::printf("resumed from %s at iteration %ld\n", checkpoint_path(o.out).c_str(), long(trainer.iteration()));
+    std::printf("resumed from %s at iteration %ld\n", checkpoint_path(out).c_str(), long(trainer.iteration()));
   } else {
-    sb::write_file_atomically(fs::path(o.out) / "config.json", config_json + "\n");
-    csv = "iteration,env_steps,wall_seconds,split,success,return_mean";
-    for (sb::Index k = 0; k < n_episodes; ++k) csv += ",return_ep" + std::to_string(k + 1);
-    csv += "\n";
+    sb::write_file_atomically(fs::path(out) / "config.json", config_text);
+    csv = csv_header(n_episodes);
   }
   const auto& tasks = trainer.tasks();
   const auto train_eval_ids = std::vector<sb::Index>(
       tasks.train_tasks().begin(),
       tasks.train_tasks().begin() + std::min<std::size_t>(tasks.eval_tasks().size(), tasks.train_tasks().size()));
   const auto train_list = trainer.task_list(tasks, train_eval_ids);
-  const auto eval_list = trainer.task_list(tasks, tasks.eval_tasks());
   const auto start = std::chrono::steady_clock::now();
   auto elapsed = [&] { return elapsed_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-  auto write_row = [&](const std::string& split, const sb::EvaluationResult& r, double secs) {
-    std::ostringstream row;
-    row << trainer.iteration() << ',' << trainer.env_steps() << ',' << secs << ',' << split << ',' << r.success << ','
-        << r.return_mean;
-    for (double v : r.episode_returns) row << ',' << v;
-    csv += row.str() + "\n";
-  };
   auto write_summary = [&](double secs) {
-    Json ood_json;
-    for (const auto& [name, r] : last_ood)
-      ood_json.add(name, Json().num("success", r.success).num("return", r.return_mean).text(6));
-    Json s;
-    s.str("preset", o.preset).num("seed", double(o.seed)).num("iterations", double(trainer.iteration()))
-        .num("env_steps", double(trainer.env_steps())).num("wall_seconds", secs)
-        .num("eval_success", last_eval.success).num("eval_return", last_eval.return_mean)
-        .num("train_success", last_train.success).num("train_return", last_train.return_mean)
-        .add("ood", ood_json.text(4))
-        .num("seconds_collection", collect).num("seconds_rl_updates", rl).num("seconds_vae_updates", vae)
-        .str("ablation", o.ablation);
-    sb::write_file_atomically(fs::path(o.out) / "summary.json", s.text() + "\n");
+    Json ood_json = Json::object();
+    for (const auto& [name, r] : last_ood) ood_json[name] = Json{{"success", r.success}, {"return", r.return_mean}};
+    Json s = Json::object();
+    s["preset"] = o.preset;
+    s["seed"] = o.seed;
+    s["iterations"] = trainer.iteration();
+    s["env_steps"] = trainer.env_steps();
+    s["wall_seconds"] = secs;
+    s["eval_success"] = last_eval.success;
+    s["eval_return"] = last_eval.return_mean;
+    s["train_success"] = last_train.success;
+    s["train_return"] = last_train.return_mean;
+    s["ood"] = ood_json;
+    s["seconds_collection"] = collect;
+    s["seconds_rl_updates"] = rl;
+    s["seconds_vae_updates"] = vae;
+    s["ablation"] = o.ablation;
+    sb::write_file_atomically(fs::path(out) / "summary.json", s.dump(2) + "\n");
   };
   auto checkpoint = [&] {
     std::stringstream state, log;
@@ -329,34 +505,46 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
     ResultsArchive<sb::OutputArchive> results{log_ar};
     archive_results(results);
     elapsed_before = before;
-    fs::create_directories(fs::path(o.out) / "checkpoints");
-    // "trainer" holds the complete training state (identical for equal runs); "results" the log
-    // and timings, which differ in their wall-clock fields.
-    sb::write_file_atomically(checkpoint_path(o.out),
-                              sb::encode_checkpoint({{"options", options_text(o)}, {"trainer", state.str()},
-                                                     {"results", log.str()}}));
+    fs::create_directories(fs::path(out) / "checkpoints");
+    // "config": the run's config.json (a resume rebuilds the trainer from it); "trainer": the
+    // complete training state (identical for equal runs); "results": the log and timings, which
+    // differ in their wall-clock fields.
+    sb::write_file_atomically(checkpoint_path(out), sb::encode_checkpoint({{"config", config_text},
+                                                                           {"trainer", state.str()},
+                                                                           {"results", log.str()}}));
   };
   // One JSON line of training statistics per iteration (the last update of each kind).
   auto append_metrics = [&](const sb::IterationStats& st) {
-    Json m;
-    m.num("iteration", double(st.iteration)).num("env_steps", double(st.env_steps))
-        .num("q_loss", st.sac.q_loss).num("policy_loss", st.sac.policy_loss).num("alpha", st.sac.alpha)
-        .num("q_mean", st.sac.q_mean).num("log_prob_mean", st.sac.log_prob_mean)
-        .num("critic_grad_norm", st.sac.critic_grad_norm).num("policy_grad_norm", st.sac.policy_grad_norm)
-        .num("transition_loss", st.latent.transition).num("reward_loss", st.latent.reward)
-        .num("inverse_loss", st.latent.inverse).num("dynamics_loss", st.latent.dynamics)
-        .num("bisim_loss", st.latent.bisim).num("latent_kl", st.latent.kl).num("offset_loss", st.latent.offset)
-        .num("latent_grad_norm", st.latent.latent_grad_norm).num("state_encoder_grad_norm", st.latent.state_encoder_grad_norm)
-        .num("elbo_reconstruction", st.elbo.reconstruction).num("elbo_kl", st.elbo.kl).num("elbo", st.elbo.total)
-        .boolean("finite", st.finite);
-    std::string line = m.text(0);
-    for (char& c : line)
-      if (c == '\n') c = ' ';
-    metrics += line + "\n";
+    Json m = Json::object();
+    auto num = [&](const char* key, double v) { m[key] = std::isfinite(v) ? Json(v) : Json(nullptr); };
+    m["iteration"] = st.iteration;
+    m["env_steps"] = st.env_steps;
+    num("q_loss", st.sac.q_loss);
+    num("policy_loss", st.sac.policy_loss);
+    num("alpha", st.sac.alpha);
+    num("q_mean", st.sac.q_mean);
+    num("log_prob_mean", st.sac.log_prob_mean);
+    num("critic_grad_norm", st.sac.critic_grad_norm);
+    num("policy_grad_norm", st.sac.policy_grad_norm);
+    num("transition_loss", st.latent.transition);
+    num("reward_loss", st.latent.reward);
+    num("inverse_loss", st.latent.inverse);
+    num("dynamics_loss", st.latent.dynamics);
+    num("bisim_loss", st.latent.bisim);
+    num("latent_kl", st.latent.kl);
+    num("offset_loss", st.latent.offset);
+    num("latent_grad_norm", st.latent.latent_grad_norm);
+    num("state_encoder_grad_norm", st.latent.state_encoder_grad_norm);
+    num("elbo_reconstruction", st.elbo.reconstruction);
+    num("elbo_kl", st.elbo.kl);
+    num("elbo", st.elbo.total);
+    m["finite"] = st.finite;
+    metrics += m.dump() + "\n";
   };
   const bool terminal = ::isatty(::fileno(stdout)) != 0;
   const long total_iterations = long(trainer.config().iterations);
   bool done = trainer.iteration() >= trainer.config().iterations;
+  BeliefDump dump;
   while (!done) {
     done = trainer.step(rng);
     const auto& st = trainer.last_stats();
@@ -373,26 +561,35 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
                   last_eval.success);
       std::fflush(stdout);
     }
-    if (trainer.iteration() % eval_every == 0 || done) {
+    if (trainer.iteration() % o.eval_every == 0 || done) {
       if (terminal) std::printf("\r");
       const double secs = elapsed();
+      const long it = long(trainer.iteration()), steps = long(trainer.env_steps());
+      BeliefDump* d = o.dump_beliefs ? &dump : nullptr;
+      dump.clear();
       last_train = trainer.evaluate(train_list, eval_rng);
-      last_eval = trainer.evaluate(eval_list, eval_rng);
-      write_row("train", last_train, secs);
-      write_row("eval", last_eval, secs);
+      last_eval = evaluate_split(ex, trainer, tasks, tasks.eval_tasks(), eval_rng, n_episodes, d, it, "eval");
+      csv += csv_row(it, steps, secs, "train", last_train);
+      csv += csv_row(it, steps, secs, "eval", last_eval);
       std::string ood_text;
       for (const auto& [name, set] : ood) {
-        const auto r = trainer.evaluate(trainer.task_list(set, set.eval_tasks()), eval_rng);
+        const auto r = evaluate_split(ex, trainer, set, set.eval_tasks(), eval_rng, n_episodes, d, it, "ood-" + name);
         last_ood[name] = r;
-        write_row("ood_" + name, r, secs);
+        csv += csv_row(it, steps, secs, "ood_" + name, r);
         char buf[96];
         std::snprintf(buf, sizeof buf, " | ood %s %.2f", name.c_str(), r.success);
         ood_text += buf;
       }
-      sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
-      sb::write_file_atomically(fs::path(o.out) / "metrics.jsonl", metrics);
-      std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", long(trainer.iteration()),
-                  long(trainer.env_steps()), secs, last_train.success, last_eval.success);
+      if (d) {
+        char name[48];
+        std::snprintf(name, sizeof name, "beliefs_iter%06ld.csv", it);
+        fs::create_directories(fs::path(out) / "dumps");
+        sb::write_file_atomically(fs::path(out) / "dumps" / name, dump.text());
+      }
+      sb::write_file_atomically(fs::path(out) / "eval.csv", csv);
+      sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);
+      std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", it, steps, secs,
+                  last_train.success, last_eval.success);
       for (double v : last_eval.episode_returns) std::printf(" %.2f", v);
       std::printf(" | Q %.3f L_dyn %.3f L_bisim %.3f ELBO %.2f%s\n", st.sac.q_loss, st.latent.dynamics, st.latent.bisim,
                   st.elbo.total, ood_text.c_str());
@@ -402,13 +599,137 @@ int run(Trainer& trainer, const Options& o, long eval_every, const std::vector<s
     if (o.checkpoint_every > 0 && (trainer.iteration() % o.checkpoint_every == 0 || done)) checkpoint();
   }
   const double secs = elapsed();
-  sb::write_file_atomically(fs::path(o.out) / "eval.csv", csv);
-  sb::write_file_atomically(fs::path(o.out) / "metrics.jsonl", metrics);
+  sb::write_file_atomically(fs::path(out) / "eval.csv", csv);
+  sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);
   write_summary(secs);
   const double iters = std::max(1.0, double(trainer.iteration()));
   std::printf("done: %ld iterations in %.1f s (per iteration: collection %.2f s, RL updates %.2f s, VAE updates %.2f s); "
-              "results in %s\n", long(trainer.iteration()), secs, collect / iters, rl / iters, vae / iters, o.out.c_str());
+              "results in %s\n", long(trainer.iteration()), secs, collect / iters, rl / iters, vae / iters, out.c_str());
   return 0;
+}
+
+/// Evaluation only: the checkpoint's networks on the eval and OOD tasks with `episodes` episodes
+/// per meta-episode; writes eval.csv, beliefs.csv, summary.json and config.json to `out`. Reads the
+/// checkpoint and nothing else of the run.
+template <class Ex>
+int evaluate_only(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
+                  const fs::path& ckpt, const std::string& out, sb::Index episodes, const std::string& config_text) {
+  const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
+  {
+    std::stringstream state(sections.at("trainer"));
+    sb::InputArchive ar(state);
+    ar("trainer", trainer);
+  }
+  fs::create_directories(out);
+  sb::Rng eval_rng(e.run.seed ^ 0x9e3779b97f4a7c15ULL);
+  const long it = long(trainer.iteration()), steps = long(trainer.env_steps());
+  BeliefDump dump;
+  std::string csv = csv_header(episodes);
+  Json summary = Json::object();
+  summary["checkpoint"] = ckpt.string();
+  summary["iteration"] = it;
+  summary["env_steps"] = steps;
+  summary["episodes"] = episodes;
+  const auto& tasks = trainer.tasks();
+  const auto r = evaluate_split(ex, trainer, tasks, tasks.eval_tasks(), eval_rng, episodes, &dump, it, "eval");
+  csv += csv_row(it, steps, 0, "eval", r);
+  summary["eval"] = result_json(r);
+  std::printf("eval-only: %s at iteration %ld, %ld episodes per meta-episode | eval success %.2f return/ep", ckpt.c_str(), it,
+              long(episodes), r.success);
+  for (double v : r.episode_returns) std::printf(" %.2f", v);
+  Json ood_json = Json::object();
+  for (const auto& [name, set] : ood) {
+    const auto ro = evaluate_split(ex, trainer, set, set.eval_tasks(), eval_rng, episodes, &dump, it, "ood-" + name);
+    csv += csv_row(it, steps, 0, "ood_" + name, ro);
+    ood_json[name] = result_json(ro);
+    std::printf(" | ood %s %.2f", name.c_str(), ro.success);
+  }
+  std::printf("\nresults in %s\n", out.c_str());
+  summary["ood"] = ood_json;
+  sb::write_file_atomically(fs::path(out) / "config.json", config_text);
+  sb::write_file_atomically(fs::path(out) / "eval.csv", csv);
+  sb::write_file_atomically(fs::path(out) / "beliefs.csv", dump.text());
+  sb::write_file_atomically(fs::path(out) / "summary.json", summary.dump(2) + "\n");
+  return 0;
+}
+
+/// The whole program of an example.
+template <class Ex>
+int main(int argc, char** argv, const Ex& ex) {
+  const std::string& program = ex.program;
+  const Cli cli = parse_cli(argc, argv, ex);
+  // Where the config comes from: a checkpoint (resume, eval-only), a file, or the preset alone.
+  std::optional<Json> doc;
+  std::string what = "(preset)";
+  fs::path ckpt;
+  const bool resume = !cli.resume.empty(), eval_only = !cli.eval_only.empty();
+  if (resume || eval_only) {
+    ckpt = resume ? checkpoint_path(cli.resume) : resolve_checkpoint(cli.eval_only);
+    try {
+      const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
+      if (!sections.count("config")) throw std::runtime_error("it has no config section (written by an older version)");
+      doc = Json::parse(sections.at("config"));
+    } catch (const std::exception& e) {
+      fail(program, std::string("cannot ") + (resume ? "resume" : "evaluate") + " from '" + ckpt.string() + "': " + e.what());
+    }
+    what = "in checkpoint " + ckpt.string();
+    if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
+                   cli.vae_updates || cli.dump_beliefs || !cli.env_values.empty() || !cli.out.empty()))
+      fail(program, "--resume takes the run's configuration from its checkpoint; only --threads and --checkpoint-every may be given");
+    if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
+                      cli.vae_updates || cli.checkpoint_every))
+      fail(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
+                    "--overwrite, --dump-beliefs and the environment's OOD flags may be given");
+  } else if (!cli.config_file.empty()) {
+    doc = read_json_file(program, cli.config_file);
+    what = "file " + cli.config_file;
+  }
+  Effective<Ex> e = effective_config(ex, cli, doc ? &*doc : nullptr, what);
+  const std::string config_text = config_document(ex, e).dump(2) + "\n";
+  // Build (and so validate) everything before writing anything.
+  sb::Rng task_rng(e.run.seed);  // the task set and its split are a function of the seed
+  std::optional<typename Ex::Tasks> tasks;
+  typename Ex::OodSets ood;
+  try {
+    tasks.emplace(ex.make_tasks(e.env, task_rng));
+    ood = ex.make_ood(e.env, *tasks);
+  } catch (const sb::ConfigError& err) {
+    const std::string path = config_error_path(err.what(), e.env, "tasks");
+    fail(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
+  }
+  sb::Rng init_rng(e.run.seed + 1);
+  std::optional<typename Ex::Trainer> trainer;
+  try {
+    trainer.emplace(*tasks, e.trainer, init_rng);
+  } catch (const sb::ConfigError& err) {
+    const std::string path = config_error_path(err.what(), e.trainer, "trainer");
+    fail(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
+  }
+  if (cli.dump_config) {
+    std::fwrite(config_text.data(), 1, config_text.size(), stdout);
+    return 0;
+  }
+  std::string out = resume ? cli.resume : cli.out;
+  if (eval_only && out.empty()) {
+    const fs::path run = fs::is_directory(cli.eval_only) ? fs::path(cli.eval_only) : ckpt.parent_path().parent_path();
+    out = (run / ("eval_only_" + std::to_string(cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task) + "ep")).string();
+  }
+  if (out.empty()) out = ex.default_out;
+  if (!resume && fs::exists(out) && !fs::is_empty(out) && !cli.overwrite)
+    fail(program, "output folder '" + out + "' exists and is not empty; choose another --out or pass --overwrite");
+  try {
+    if (eval_only) {
+      const sb::Index episodes = cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task;
+      return evaluate_only(ex, *trainer, e, ood, ckpt, out, episodes, config_text);
+    }
+    std::printf("SimBelief, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n", ex.environment.c_str(),
+                e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
+                long(e.trainer.threads), e.run.ablation.c_str());
+    return train(ex, *trainer, e, ood, out, resume, config_text);
+  } catch (const std::exception& err) {
+    std::fprintf(stderr, "%s: %s\n", program.c_str(), err.what());
+    return 1;
+  }
 }
 
 }  // namespace example

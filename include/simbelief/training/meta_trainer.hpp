@@ -27,6 +27,25 @@ struct EvaluationResult {
   Index tasks = 0;
 };
 
+/// One step of an evaluation, as passed to an evaluate() observer: the observation the policy acted
+/// on, its deterministic action, the step's result, and the beliefs the action was conditioned on
+/// (b_r, b_l and their mixture as fed to the agent; each K x 1). At step 0 of the meta-episode these
+/// are the priors.
+template <class S>
+struct EvaluationStep {
+  Index task = 0;     ///< position of the task in the evaluated list
+  Index episode = 0;  ///< inner episode 0..N-1
+  Index step = 0;     ///< step within the inner episode, 0..H-1
+  const Eigen::VectorXd* observation = nullptr;
+  const Eigen::VectorXd* action = nullptr;
+  const StepResult* result = nullptr;
+  const Matrix<S>* mu_r = nullptr;
+  const Matrix<S>* logvar_r = nullptr;
+  const Matrix<S>* mu_l = nullptr;
+  const Matrix<S>* logvar_l = nullptr;
+  Matrix<S> mu_mix, logvar_mix;  ///< the mixture block of the agent's input
+};
+
 /// What one iteration did.
 struct IterationStats {
   Index iteration = 0;            ///< iterations completed
@@ -140,18 +159,45 @@ class MetaTrainer {
   /// Evaluates the deterministic policy on the given tasks, one meta-episode each, beliefs
   /// carried across the N episodes. Uses `rng` only for start states.
   EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng) {
+    return evaluate(tasks, rng, env_.episodes_per_task(), [](const EvaluationStep<S>&) {});
+  }
+
+  /// As above with `episodes` inner episodes per meta-episode (instead of the configured N, e.g. 5
+  /// for the paper's "first 5 rollouts" OOD protocol), calling observer(const EvaluationStep<S>&)
+  /// after every step. Same random draws as evaluate(tasks, rng) when episodes equals N.
+  template <class Observer>
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes, Observer&& observer) {
+    detail::require(episodes >= 1, "MetaTrainer::evaluate", "episodes", "must be >= 1", episodes);
+    BamdpWrapperConfig wrapper = env_.config();
+    wrapper.episodes_per_task = episodes;
     EvaluationResult result;
     result.tasks = Index(tasks.size());
-    result.episode_returns.assign(std::size_t(env_.episodes_per_task()), 0.0);
-    for (const auto& task : tasks) {
-      Env env = env_;
-      env.set_task(task);
+    result.episode_returns.assign(std::size_t(episodes), 0.0);
+    EvaluationStep<S> info;
+    info.mu_r = &mu_r_;
+    info.logvar_r = &lv_r_;
+    info.mu_l = &mu_l_;
+    info.logvar_l = &lv_l_;
+    const Index d_o = env_.observation_dim(), k = learner_.latent_dim();
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      Env env(env_.inner(), wrapper);
+      env.set_task(tasks[i]);
       double total = 0;
       bool success = false;
-      run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r) {
+      info.task = Index(i);
+      run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r, const Eigen::VectorXd& obs,
+                                                     const Eigen::VectorXd& action) {
         result.episode_returns[std::size_t(episode)] += r.reward;
         total += r.reward;
         success = success || r.success;
+        info.episode = episode;
+        info.step = env.step_in_episode() - 1;
+        info.observation = &obs;
+        info.action = &action;
+        info.result = &r;
+        info.mu_mix = x_.middleRows(d_o, k);
+        info.logvar_mix = x_.middleRows(d_o + k, k);
+        observer(static_cast<const EvaluationStep<S>&>(info));
       });
       result.return_mean += total;
       result.success += success ? 1.0 : 0.0;
@@ -230,8 +276,9 @@ class MetaTrainer {
     return c;
   }
 
-  // Runs one meta-episode of `env` (task already set), calling on_step(episode, result) after
-  // every step; in explore/warm-up mode stores the transitions of train task `task_slot`.
+  // Runs one meta-episode of `env` (task already set), calling on_step(episode, result, obs,
+  // action) after every env step, before the beliefs see the transition; in explore/warm-up mode
+  // stores the transitions of train task `task_slot`.
   template <class OnStep>
   void run_meta_episode(Env& env, Rng& rng, Mode mode, OnStep&& on_step, Index task_slot = -1) {
     const Index k = learner_.latent_dim(), d_o = env.observation_dim(), d_a = env.action_dim();
@@ -270,6 +317,7 @@ class MetaTrainer {
         else action = agent_.policy().sample_detached(x_, rng).action.col(0).template cast<double>();
       }
       const StepResult r = env.step(action);
+      on_step(env.episode_index(), r, obs, action);  // beliefs still those the action was chosen from
       const Eigen::VectorXd& next = env.observation();
       next_f_ = next.cast<S>();
       action_f_ = action.cast<S>();
@@ -280,7 +328,6 @@ class MetaTrainer {
       mu_r_ = learner_.encoder().step_mean();
       lv_r_ = learner_.encoder().step_logvar();
       learner_.latent_belief(h, mu_l_, lv_l_);
-      on_step(env.episode_index(), r);
       if (mode != Mode::evaluate) {
         write_aug(next, h, next_aug_);
         policy_buffers_.task(task_slot).add(aug_, action, r.reward, next_aug_, r.success);
@@ -304,7 +351,8 @@ class MetaTrainer {
   void collect(Index train_slot, bool warmup, Rng& rng) {
     Env env = env_;
     env.set_task(tasks_.task(tasks_.train_tasks()[std::size_t(train_slot)]));
-    run_meta_episode(env, rng, warmup ? Mode::warmup : Mode::explore, [](Index, const StepResult&) {}, train_slot);
+    run_meta_episode(env, rng, warmup ? Mode::warmup : Mode::explore,
+                     [](Index, const StepResult&, const Eigen::VectorXd&, const Eigen::VectorXd&) {}, train_slot);
   }
 
   void write_aug(const Eigen::VectorXd& obs, const State& h, Matrix<S>& out) const {
