@@ -19,7 +19,8 @@ add_executable(simbelief_tests
   distributions/test_distributions.cpp
   rl/test_sac.cpp
   env/test_point_robot.cpp
-  env/test_bamdp_wrapper.cpp)
+  env/test_bamdp_wrapper.cpp
+  env/test_panda.cpp)
 target_include_directories(simbelief_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest)
 simbelief_target_options(simbelief_tests)
