@@ -15,6 +15,7 @@ simbelief_add_benchmark(sac_update)
 simbelief_add_benchmark(belief)
 simbelief_add_benchmark(latent_dynamics)
 simbelief_add_benchmark(meta_trainer)
+simbelief_add_benchmark(panda)
 
 # Env steps/s of the MuJoCo task suites, adapter beside a raw mj_step loop (-DSIMBELIEF_WITH_MUJOCO=ON).
 if(SIMBELIEF_WITH_MUJOCO)
