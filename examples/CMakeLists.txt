@@ -9,3 +9,4 @@ endfunction()
 
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
+simbelief_add_example(panda_reach)  # kinematic backend only for now (no dependency)

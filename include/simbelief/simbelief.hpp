@@ -48,5 +48,7 @@
 
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/environment.hpp>
+#include <simbelief/env/panda/kinematic_reach.hpp>
+#include <simbelief/env/panda/panda_env.hpp>
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/env/task_split.hpp>
