@@ -10,3 +10,11 @@ endfunction()
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
 simbelief_add_example(panda_reach)  # kinematic backend only for now (no dependency)
+
+# MuJoCo task suites (-DSIMBELIEF_WITH_MUJOCO=ON).
+if(SIMBELIEF_WITH_MUJOCO)
+  foreach(example cheetah_vel_sparse walker_rand_params mujoco_random_baseline)
+    simbelief_add_example(${example})
+    target_link_libraries(${example} PRIVATE simbelief::mujoco)
+  endforeach()
+endif()

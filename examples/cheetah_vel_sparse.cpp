@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: MIT
+// SimBelief on Cheetah-Vel-Sparse (MuJoCo; environments.md §6, algorithm.md §6.3, §7): train,
+// evaluate in distribution and on out-of-distribution target-velocity ranges (the paper's [3, 4], [4, 5]).
+//   cheetah_vel_sparse --preset fast --seed 1 --velocity-range 3 4 --velocity-range 4 5 --out results/cheetah_fast_s1
+// Built only with -DSIMBELIEF_WITH_MUJOCO=ON.
+#include "common/meta_run.hpp"
+
+#include <simbelief/adapters/mujoco/cheetah_vel_sparse.hpp>
+
+#include <cstring>
+#include <stdexcept>
+
+namespace sb = simbelief;
+using Tasks = sb::CheetahVelSparseTasks;
+using Trainer = sb::MetaTrainer<Tasks>;
+using OodSets = std::vector<std::pair<std::string, Tasks>>;
+
+namespace {
+// The reference code's values (online_config/args_cheetah_vel_sparse.py, spec §7 column 2).
+Trainer::Config reference_preset() {
+  Trainer::Config c;
+  auto& vae = c.learner.vae;
+  vae.encoder.hidden_dim = 128;
+  vae.encoder.latent_dim = 10;
+  vae.encoder.action_embedding = 16;
+  vae.encoder.state_embedding = 32;
+  vae.encoder.reward_embedding = 16;
+  vae.decoder.state_embedding = 32;
+  vae.decoder.hidden = {64, 64};
+  vae.kl_weight = 1.0;
+  auto& dyn = c.learner.dynamics;
+  dyn.reward = {.hidden = {64, 64}};
+  dyn.transition = {.hidden = {64}, .output_activation = sb::Activation::relu};  // trunk [64, 64]
+  dyn.inverse = {.hidden = {64, 64}};
+  dyn.action_embedding = 16;
+  dyn.transition_width = 64;
+  c.learner.vae_optimizer.lr = 3e-4;
+  c.learner.decoder_optimizer.lr = 3e-4;
+  c.agent.policy.net = {.hidden = {128, 128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3};
+  c.agent.critic.net = {.hidden = {128, 128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3};
+  c.agent.policy_optimizer.lr = 3e-4;
+  c.agent.critic_optimizer.lr = 3e-4;
+  c.agent.gamma = 0.99;
+  c.agent.alpha = 0.2;
+  c.agent.tau = 0.005;
+  c.agent.grad_clip_value = 18;
+  c.wrapper.episodes_per_task = 2;
+  c.iterations = 1000;
+  c.rl_updates_per_iteration = 2000;
+  c.vae_updates_per_iteration = 20;
+  c.vae_buffer_capacity = 100000;
+  c.policy_buffer_capacity = 1000000;
+  return c;
+}
+
+// Tuned for 2 cores and a 30-minute budget; every difference from `reference` is listed in
+// docs/results.md with its reason.
+Trainer::Config fast_preset() {
+  Trainer::Config c = reference_preset();
+  c.iterations = 50;
+  c.initial_rollouts = 1;
+  c.rollouts_per_task = 2;
+  c.rl_updates_per_iteration = 200;
+  c.meta_batch = 8;
+  c.batch_per_task = 128;
+  c.vae_updates_per_iteration = 5;
+  c.vae_sequences_per_task = 1;
+  c.vae_buffer_capacity = 20000;
+  c.policy_buffer_capacity = 100000;
+  return c;
+}
+
+// The environment part of the config ("tasks" in config.json): the task family and the OOD sets.
+struct CheetahEnv {
+  sb::CheetahVelSparseTasksConfig tasks{};
+  std::vector<double> ood_velocity_ranges;  // pairs lo, hi of the out-of-distribution task sets
+};
+template <class V, class C>
+  requires std::same_as<std::remove_const_t<C>, CheetahEnv>
+void describe(V& v, C& c) {
+  v("num_tasks", c.tasks.num_tasks);
+  v("num_train", c.tasks.num_train);
+  v("num_eval", c.tasks.num_eval);
+  v("velocity_low", c.tasks.velocity_low);
+  v("velocity_high", c.tasks.velocity_high);
+  v("episode_length", c.tasks.env.episode_length);
+  v("frame_skip", c.tasks.env.frame_skip);
+  v("band", c.tasks.env.band);
+  v("band_reward", c.tasks.env.band_reward);
+  v("ctrl_cost_weight", c.tasks.env.ctrl_cost_weight);
+  v("reset_qpos_noise", c.tasks.env.reset_qpos_noise);
+  v("reset_qvel_noise", c.tasks.env.reset_qvel_noise);
+  v("model_path", c.tasks.env.model_path);
+  v("ood_velocity_ranges", c.ood_velocity_ranges);
+}
+
+// `--velocity-range LO HI` takes two values; the driver's environment flags take one, so the pair is
+// joined into "LO HI" before parsing.
+std::vector<char*> join_range_flags(int argc, char** argv, std::vector<std::string>& storage) {
+  std::vector<char*> out;
+  storage.reserve(std::size_t(argc));
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--velocity-range") == 0 && i + 2 < argc) {
+      out.push_back(argv[i]);
+      storage.push_back(std::string(argv[i + 1]) + " " + argv[i + 2]);
+      out.push_back(storage.back().data());
+      i += 2;
+    } else {
+      out.push_back(argv[i]);
+    }
+  }
+  out.push_back(nullptr);
+  return out;
+}
+
+double parse_number(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(x))
+    throw std::invalid_argument("invalid value '" + text + "' for " + what + " (a finite number)");
+  return x;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  example::Example<Tasks, CheetahEnv> ex;
+  ex.program = "cheetah_vel_sparse";
+  ex.environment = "CheetahVelSparse";
+  ex.default_out = "results/cheetah_vel_sparse";
+  ex.presets = {{"fast", fast_preset}, {"reference", reference_preset}};
+  ex.default_eval_every = [](const std::string&) { return 5L; };
+  ex.env_flags = {"--velocity-range"};
+  ex.env_usage = "[--velocity-range LO HI]...   (an OOD task set with target velocities in [LO, HI); repeatable)";
+  ex.apply_env_flag = [](const std::string& flag, const std::vector<std::string>& values, CheetahEnv& env) {
+    env.ood_velocity_ranges.clear();
+    for (const auto& v : values) {
+      const auto space = v.find(' ');
+      if (space == std::string::npos) throw std::invalid_argument(flag + " needs two values, LO HI");
+      const double lo = parse_number(v.substr(0, space), flag), hi = parse_number(v.substr(space + 1), flag);
+      if (!(hi >= lo)) throw std::invalid_argument("invalid " + flag + " " + v + " (need LO <= HI)");
+      env.ood_velocity_ranges.push_back(lo);
+      env.ood_velocity_ranges.push_back(hi);
+    }
+  };
+  ex.make_tasks = [](const CheetahEnv& env, sb::Rng& rng) { return Tasks(env.tasks, rng); };
+  ex.make_ood = [](const CheetahEnv& env, const Tasks& tasks) {
+    if (env.ood_velocity_ranges.size() % 2 != 0)
+      throw sb::ConfigError("tasks.ood_velocity_ranges must hold pairs lo, hi, got " +
+                            std::to_string(env.ood_velocity_ranges.size()) + " numbers");
+    OodSets ood;
+    for (std::size_t i = 0; i + 1 < env.ood_velocity_ranges.size(); i += 2) {
+      const double lo = env.ood_velocity_ranges[i], hi = env.ood_velocity_ranges[i + 1];
+      char name[64];
+      std::snprintf(name, sizeof name, "v%g-%g", lo, hi);
+      ood.emplace_back(name, tasks.with_velocity_range(lo, hi));
+    }
+    return ood;
+  };
+  ex.task_parameters = [](const double& v) { return std::vector<double>{v}; };
+  std::vector<std::string> storage;
+  std::vector<char*> args = join_range_flags(argc, argv, storage);
+  return example::main(int(args.size()) - 1, args.data(), ex);
+}

@@ -1,0 +1,85 @@
+// SPDX-License-Identifier: MIT
+// The baselines of the MuJoCo examples' results: mean meta-episode return (N = 2 episodes of H = 200)
+// of the uniform random policy and of the zero action on the eval tasks of the task set that
+// `cheetah_vel_sparse` / `walker_rand_params` build from the same --seed (default task configs).
+//   mujoco_random_baseline --seed 1 [--velocity-range LO HI]... [--repeats R]
+// Built only with -DSIMBELIEF_WITH_MUJOCO=ON.
+#include <simbelief/adapters/mujoco/mujoco.hpp>
+#include <simbelief/env/bamdp_wrapper.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace sb = simbelief;
+
+namespace {
+// Mean meta-episode return over `ids` of `tasks`, `repeats` meta-episodes per task.
+template <class Tasks>
+std::pair<double, double> returns(const Tasks& tasks, const std::vector<sb::Index>& ids, int repeats, sb::Rng& rng) {
+  sb::BamdpWrapper<typename Tasks::Environment> env(tasks.make_environment(), {.episodes_per_task = 2});
+  double random_total = 0, zero_total = 0;
+  Eigen::VectorXd a(env.action_dim());
+  for (sb::Index id : ids) {
+    for (int r = 0; r < repeats; ++r) {
+      for (int policy = 0; policy < 2; ++policy) {
+        env.set_task(tasks.task(id));
+        env.reset(rng);
+        double total = 0;
+        bool done = false;
+        while (!done) {
+          for (sb::Index i = 0; i < a.size(); ++i) a[i] = policy == 0 ? sb::uniform(rng, -1.0, 1.0) : 0.0;
+          const sb::StepResult s = env.step(a);
+          total += s.reward;
+          done = s.done;
+        }
+        (policy == 0 ? random_total : zero_total) += total;
+      }
+    }
+  }
+  const double n = double(ids.size()) * repeats;
+  return {random_total / n, zero_total / n};
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::uint64_t seed = 1;
+  int repeats = 3;
+  std::vector<std::pair<double, double>> ranges;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--velocity-range") && i + 2 < argc) {
+      const double lo = std::atof(argv[i + 1]), hi = std::atof(argv[i + 2]);
+      ranges.emplace_back(lo, hi);
+      i += 2;
+    } else {
+      std::fprintf(stderr, "usage: %s [--seed S] [--repeats R] [--velocity-range LO HI]...\n", argv[0]);
+      return 2;
+    }
+  }
+  sb::Rng rng(seed ^ 0x5eedULL);
+  {
+    sb::Rng task_rng(seed);
+    const sb::CheetahVelSparseTasks tasks({}, task_rng);
+    const auto [rnd, zero] = returns(tasks, tasks.eval_tasks(), repeats, rng);
+    std::printf("CheetahVelSparse eval tasks (seed %llu): random policy %.2f, zero action %.2f (meta-episode return)\n",
+                static_cast<unsigned long long>(seed), rnd, zero);
+    for (const auto& [lo, hi] : ranges) {
+      const auto ood = tasks.with_velocity_range(lo, hi);
+      const auto [r2, z2] = returns(ood, ood.eval_tasks(), repeats, rng);
+      std::printf("CheetahVelSparse OOD v in [%g, %g): random policy %.2f, zero action %.2f\n", lo, hi, r2, z2);
+    }
+  }
+  {
+    sb::Rng task_rng(seed);
+    const sb::WalkerRandParamsTasks tasks({}, task_rng);
+    const auto [rnd, zero] = returns(tasks, tasks.eval_tasks(), repeats, rng);
+    std::printf("WalkerRandParams eval tasks (seed %llu): random policy %.2f, zero action %.2f (meta-episode return)\n",
+                static_cast<unsigned long long>(seed), rnd, zero);
+  }
+  return 0;
+}
