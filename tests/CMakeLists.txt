@@ -31,6 +31,25 @@ add_test(NAME unit COMMAND simbelief_tests --test-suite-exclude=learning,slow)
 add_test(NAME learning COMMAND simbelief_tests --test-suite=learning)
 set_tests_properties(learning PROPERTIES LABELS learning TIMEOUT 600)
 
+# Policy export: a generator writes headers from seeded trainers at build time; the test compiles
+# them (standard library only) beside the library and compares actions bitwise.
+add_executable(simbelief_export_generator export/generate_policies.cpp)
+target_link_libraries(simbelief_export_generator PRIVATE simbelief::simbelief)
+simbelief_target_options(simbelief_export_generator)
+set(export_dir ${CMAKE_CURRENT_BINARY_DIR}/export_generated)
+set(export_headers ${export_dir}/policy_reference_encoder.hpp ${export_dir}/policy_offset_inside.hpp
+    ${export_dir}/policy_offset_outside_latent_off.hpp)
+add_custom_command(OUTPUT ${export_headers}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${export_dir}
+  COMMAND simbelief_export_generator ${export_dir}
+  DEPENDS simbelief_export_generator
+  COMMENT "Exporting the test policies")
+add_executable(simbelief_export_tests main.cpp export/test_policy_export.cpp ${export_headers})
+target_include_directories(simbelief_export_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${export_dir})
+target_link_libraries(simbelief_export_tests PRIVATE simbelief::simbelief doctest::doctest)
+simbelief_target_options(simbelief_export_tests)
+add_test(NAME policy_export COMMAND simbelief_export_tests)
+
 # Self-containment: every public header compiles alone (one generated TU per header).
 file(GLOB_RECURSE SIMBELIEF_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
      ${PROJECT_SOURCE_DIR}/include/simbelief/*.hpp)

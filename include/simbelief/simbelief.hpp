@@ -46,6 +46,8 @@
 
 #include <simbelief/training/meta_trainer.hpp>
 
+#include <simbelief/export/policy_export.hpp>
+
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/environment.hpp>
 #include <simbelief/env/panda/kinematic_reach.hpp>

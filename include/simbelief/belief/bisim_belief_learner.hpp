@@ -278,9 +278,12 @@ class BisimBeliefLearner {
 
   Vae& vae() noexcept { return vae_; }
   Encoder& encoder() noexcept { return vae_.encoder(); }
+  const Encoder& encoder() const noexcept { return vae_.encoder(); }
   BasicMLP<S>& latent_network() noexcept { return latent_; }
+  const BasicMLP<S>& latent_network() const noexcept { return latent_; }
   Dynamics& dynamics() noexcept { return dynamics_; }
   Belief& belief() noexcept { return belief_; }
+  const Belief& belief() const noexcept { return belief_; }
   const Config& config() const noexcept { return config_; }
 
   template <class Archive>

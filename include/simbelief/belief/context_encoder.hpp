@@ -179,6 +179,10 @@ class ContextEncoder {
     if (i < extractors_.size()) return extractors_[i].parameters();
     return i == extractors_.size() ? net_.parameters() : head_.parameters();
   }
+  const Vector<S>& parameters(std::size_t i) const {
+    if (i < extractors_.size()) return extractors_[i].parameters();
+    return i == extractors_.size() ? net_.parameters() : head_.parameters();
+  }
   Vector<S>& gradients(std::size_t i) {
     if (i < extractors_.size()) return extractors_[i].gradients();
     return i == extractors_.size() ? net_.gradients() : head_.gradients();

@@ -88,8 +88,8 @@ class BasicGaussianMixtureBelief {
       const S vr = std::exp(lv_r_.data()[i]), vl = std::exp(lv_l_.data()[i]);
       const S ar = mu_r_.data()[i] + (inside ? dm : S(0)), al = mu_l_.data()[i] + (inside ? dm : S(0));
       const S sr = vr + (inside ? dv : S(0)), sl = vl + (inside ? dv : S(0));
-      const S m = w_r_ * ar + w_l_ * al;
-      const S raw = w_r_ * (sr + ar * ar) + w_l_ * (sl + al * al) - m * m;
+      const S m = mixture_mean(ar, al);
+      const S raw = mixture_raw_variance(ar, sr, al, sl, m);
       const S v = std::max(min_var, raw);
       const S v_out = outside ? v + dv : v;
       const S log_v = std::log(v_out);
@@ -150,6 +150,7 @@ class BasicGaussianMixtureBelief {
 
   /// The offset network (trained by L_off, and by L_Q through `backward` when an offset mode is on).
   BasicMLP<S>& offset_network() noexcept { return offset_net_; }
+  const BasicMLP<S>& offset_network() const noexcept { return offset_net_; }
   const Matrix<S>& offset_mean() const noexcept { return dmu_; }
   const Matrix<S>& offset_variance() const noexcept { return dvar_; }
   const Config& config() const noexcept { return config_; }
@@ -198,6 +199,12 @@ class BasicGaussianMixtureBelief {
       dvar_.data()[i] = std::max(raw, S(config_.min_variance));
     }
   }
+  // The moments with every rounding spelled out (std::fma), so that no compiler's contraction choice
+  // changes them and an exported policy (export/policy_export.hpp) reproduces them bit for bit.
+  S mixture_mean(S ar, S al) const { return std::fma(w_r_, ar, w_l_ * al); }
+  S mixture_raw_variance(S ar, S sr, S al, S sl, S m) const {
+    return std::fma(-m, m, std::fma(w_r_, std::fma(ar, ar, sr), w_l_ * std::fma(al, al, sl)));
+  }
   void evaluate() {
     const bool inside = config_.offset == OffsetMode::inside, outside = config_.offset == OffsetMode::outside;
     if (config_.offset == OffsetMode::none) {
@@ -211,8 +218,8 @@ class BasicGaussianMixtureBelief {
       const S dm = dmu_.size() ? dmu_.data()[i] : S(0), dv = dvar_.size() ? dvar_.data()[i] : S(0);
       const S ar = mu_r_.data()[i] + (inside ? dm : S(0)), al = mu_l_.data()[i] + (inside ? dm : S(0));
       const S sr = std::exp(lv_r_.data()[i]) + (inside ? dv : S(0)), sl = std::exp(lv_l_.data()[i]) + (inside ? dv : S(0));
-      const S m = w_r_ * ar + w_l_ * al;
-      const S v = std::max(min_var, w_r_ * (sr + ar * ar) + w_l_ * (sl + al * al) - m * m);
+      const S m = mixture_mean(ar, al);
+      const S v = std::max(min_var, mixture_raw_variance(ar, sr, al, sl, m));
       mu_.data()[i] = outside ? m + dm : m;
       lv_.data()[i] = std::clamp(std::log(outside ? v + dv : v), S(config_.min_log_variance), S(config_.max_log_variance));
     }

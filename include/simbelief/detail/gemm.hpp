@@ -11,20 +11,45 @@
 #include <simbelief/core/types.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace simbelief {
 namespace detail {
+/// Whether the one-column products below round a * b + c once (std::fma, where the target has an
+/// FMA instruction) or twice (no FMA instruction: the compiler cannot contract either).
+#if defined(__FMA__) || defined(__FP_FAST_FMAF) || defined(__FP_FAST_FMA)
+inline constexpr bool gemv_fused = true;
+#else
+inline constexpr bool gemv_fused = false;
+#endif
+template <class S>
+inline S fused_multiply_add(S a, S b, S c) {
+  if constexpr (gemv_fused) return std::fma(a, b, c);
+  else return a * b + c;
+}
+
 /// dst += lhs * rhs without touching the heap. Eigen's GEMM packs both operands into scratch panels
 /// and takes them from the heap as soon as one exceeds EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by
 /// default: a 384 x 128 float weight already does), so the product is cut into blocks whose packed
 /// panels stay under that limit. Each block is an ordinary Eigen product; the blocks only regroup
-/// the sums. Deterministic: equal shapes take equal paths, so equal inputs give bitwise-equal results.
+/// the sums. A single column takes an explicit loop of known rounding instead (see below).
+/// Deterministic: equal shapes take equal paths, so equal inputs give bitwise-equal results.
 template <class Dst, class Lhs, class Rhs>
 void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs,
                      const Eigen::MatrixBase<Rhs>& rhs) {
   using S = typename Dst::Scalar;
   const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
   if (m == 0 || n == 0 || k == 0) return;
+  if (n == 1) {
+    // One column (acting, batch 1): a fully specified order, dst_i <- fma(lhs_ij, rhs_j, dst_i) for
+    // j = 0..k-1, instead of Eigen's GEMV, whose scalar row tails round as the compiler's FMA
+    // heuristics decide. The exported policy (export/policy_export.hpp) mirrors exactly this.
+    for (Index j = 0; j < k; ++j) {
+      const S x = rhs.coeff(j, 0);
+      for (Index i = 0; i < m; ++i) dst.coeffRef(i, 0) = fused_multiply_add(lhs.coeff(i, j), x, dst.coeffRef(i, 0));
+    }
+    return;
+  }
   constexpr Index cap = Index(EIGEN_STACK_ALLOCATION_LIMIT / sizeof(S));  // elements per packed panel
   if constexpr (cap < 256) {
     dst.noalias() += lhs * rhs;  // stack scratch disabled by the user: nothing to gain by blocking

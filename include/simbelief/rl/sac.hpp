@@ -191,6 +191,7 @@ class SAC {
   S current_alpha() const { return std::exp(log_alpha_[0]); }
   double target_entropy() const noexcept { return target_entropy_; }
   Policy& policy() noexcept { return policy_; }
+  const Policy& policy() const noexcept { return policy_; }
   Critic& critic() noexcept { return critic_; }
   const Config& config() const noexcept { return config_; }
   Dims dims() const noexcept { return dims_; }

@@ -75,6 +75,7 @@ class TanhGaussianPolicy {
   Index action_dim() const { return act_dim_; }
   Index observation_dim() const { return obs_dim_; }
   Net& net() noexcept { return net_; }
+  const Net& net() const noexcept { return net_; }
   const Config& config() const noexcept { return config_; }
 
   template <class Archive>

@@ -251,6 +251,8 @@ class MetaTrainer {
   const Config& config() const noexcept { return config_; }
   Learner& learner() noexcept { return learner_; }
   Agent& agent() noexcept { return agent_; }
+  const Learner& learner() const noexcept { return learner_; }
+  const Agent& agent() const noexcept { return agent_; }
 
  private:
   enum class Mode { warmup, explore, evaluate };
