@@ -68,6 +68,15 @@ int main(int argc, char** argv) {
     const auto [rnd, zero] = returns(tasks, tasks.eval_tasks(), repeats, rng);
     std::printf("CheetahVelSparse eval tasks (seed %llu): random policy %.2f, zero action %.2f (meta-episode return)\n",
                 static_cast<unsigned long long>(seed), rnd, zero);
+    // The examples' "train" evaluation split: the first min(20, #train) training tasks.
+    const std::vector<sb::Index> train_head(tasks.train_tasks().begin(), tasks.train_tasks().begin() + 20);
+    const auto [rt, zt] = returns(tasks, train_head, repeats, rng);
+    std::printf("CheetahVelSparse train split (first 20 train tasks): random policy %.2f, zero action %.2f\n", rt, zt);
+    std::printf("  eval v*:");
+    for (sb::Index id : tasks.eval_tasks()) std::printf(" %.2f", tasks.task(id));
+    std::printf("\n  train-split v*:");
+    for (sb::Index id : train_head) std::printf(" %.2f", tasks.task(id));
+    std::printf("\n");
     for (const auto& [lo, hi] : ranges) {
       const auto ood = tasks.with_velocity_range(lo, hi);
       const auto [r2, z2] = returns(ood, ood.eval_tasks(), repeats, rng);
@@ -80,6 +89,9 @@ int main(int argc, char** argv) {
     const auto [rnd, zero] = returns(tasks, tasks.eval_tasks(), repeats, rng);
     std::printf("WalkerRandParams eval tasks (seed %llu): random policy %.2f, zero action %.2f (meta-episode return)\n",
                 static_cast<unsigned long long>(seed), rnd, zero);
+    const std::vector<sb::Index> train_head(tasks.train_tasks().begin(), tasks.train_tasks().begin() + 20);
+    const auto [rt, zt] = returns(tasks, train_head, repeats, rng);
+    std::printf("WalkerRandParams train split (first 20 train tasks): random policy %.2f, zero action %.2f\n", rt, zt);
   }
   return 0;
 }
