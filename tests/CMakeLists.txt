@@ -74,6 +74,14 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME resume_after_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh
            $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(resume_after_kill PROPERTIES LABELS learning TIMEOUT 600)
+  # JSON configs (replay, overrides, rejected keys and values) and evaluation-only runs.
+  add_test(NAME config_and_eval_only COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/config_and_eval_only.sh
+           $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(config_and_eval_only PROPERTIES TIMEOUT 600)
+  # tools/: every plot rendered from a tiny training with dumps, and a tiny multi-seed sweep.
+  add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
+  add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(plots sweep PROPERTIES TIMEOUT 600)
 endif()
 
 # MuJoCo task suites (only with -DSIMBELIEF_WITH_MUJOCO=ON): their own runner, ctest label "mujoco",

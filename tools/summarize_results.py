@@ -3,7 +3,8 @@
 
 Usage: tools/summarize_results.py RESULTS_DIR [PATTERN ...]
 Each run folder holds summary.json (written by the examples). Runs are grouped by the folder name
-with its trailing `_s<seed>` removed. Prints a Markdown table.
+with its trailing `_s<seed>` removed. Prints a Markdown table (mean ± sample standard deviation over
+seeds); exits 1 when no run matched. tools/sweep imports table().
 """
 import glob
 import json
@@ -13,12 +14,8 @@ import statistics
 import sys
 
 
-def main():
-    if len(sys.argv) < 2:
-        print(__doc__)
-        return 2
-    root = sys.argv[1]
-    patterns = sys.argv[2:] or ["*"]
+def table(root, patterns=("*",)):
+    """The Markdown table of the runs under `root` whose folder names match `patterns`."""
     groups = {}
     for pattern in patterns:
         for path in sorted(glob.glob(os.path.join(root, pattern, "summary.json"))):
@@ -36,8 +33,7 @@ def main():
     ood_keys = sorted({k for runs in groups.values() for _, s in runs for k in s.get("ood", {})})
     header = ["runs", "seeds", "iterations", "env steps", "eval success", "eval return", "train success"]
     header += ["OOD r=%s success" % k for k in ood_keys] + ["wall min (max)"]
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for key, runs in groups.items():
         ss = [s for _, s in runs]
         row = [key, ",".join(str(int(s["seed"])) for s in ss), "%d" % ss[0]["iterations"], "%d" % ss[0]["env_steps"],
@@ -46,8 +42,17 @@ def main():
         row += [ms([s["ood"][k]["success"] for s in ss if k in s.get("ood", {})]) for k in ood_keys]
         walls = [s["wall_seconds"] / 60 for s in ss]
         row.append("%.1f (%.1f)" % (statistics.mean(walls), max(walls)))
-        print("| " + " | ".join(row) + " |")
-    return 0
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines), sum(len(r) for r in groups.values())
+
+
+def main():
+    if len(sys.argv) < 2:
+        print(__doc__)
+        return 2
+    text, count = table(sys.argv[1], sys.argv[2:] or ["*"])
+    print(text)
+    return 0 if count else 1
 
 
 if __name__ == "__main__":

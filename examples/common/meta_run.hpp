@@ -132,6 +132,12 @@ inline fs::path resolve_checkpoint(const std::string& path) {
   std::exit(2);
 }
 
+/// An error that is not about the flags' syntax: the message only, exit status 2.
+[[noreturn]] inline void die(const std::string& program, const std::string& message) {
+  std::cerr << program << ": " << message << "\n";
+  std::exit(2);
+}
+
 inline long parse_long(const std::string& program, const std::string& flag, const std::string& v, long lo) {
   try {
     std::size_t used = 0;
@@ -274,9 +280,9 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
     for (const auto& k : ablations()) ok = ok || e.run.ablation == k;
     if (!ok) throw ConfigFileError("run.ablation: unknown ablation \"" + e.run.ablation + "\"");
   } catch (const ConfigFileError& err) {
-    fail(ex.program, "invalid config " + what + ": " + err.what());
+    die(ex.program, "invalid config " + what + ": " + err.what());
   } catch (const Json::exception& err) {
-    fail(ex.program, "invalid config " + what + ": " + err.what());
+    die(ex.program, "invalid config " + what + ": " + err.what());
   }
   if (cli.seed) e.run.seed = *cli.seed;
   if (cli.eval_every) e.run.eval_every = *cli.eval_every;
@@ -296,20 +302,20 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
     }
   }
   if (e.run.eval_every < 0) e.run.eval_every = ex.default_eval_every(e.run.preset);
-  if (e.run.eval_every < 1) fail(ex.program, "invalid config " + what + ": run.eval_every must be >= 1, got " + std::to_string(e.run.eval_every));
+  if (e.run.eval_every < 1) die(ex.program, "invalid config " + what + ": run.eval_every must be >= 1, got " + std::to_string(e.run.eval_every));
   if (e.run.checkpoint_every < 0)
-    fail(ex.program, "invalid config " + what + ": run.checkpoint_every must be >= 0, got " + std::to_string(e.run.checkpoint_every));
+    die(ex.program, "invalid config " + what + ": run.checkpoint_every must be >= 0, got " + std::to_string(e.run.checkpoint_every));
   apply_ablation(e.run.ablation, e.trainer.learner);
   return e;
 }
 
 inline Json read_json_file(const std::string& program, const std::string& path) {
   std::ifstream in(path);
-  if (!in) fail(program, "cannot read config file '" + path + "'");
+  if (!in) die(program, "cannot read config file '" + path + "'");
   try {
     return Json::parse(in);
   } catch (const Json::exception& e) {
-    fail(program, "config file '" + path + "' is not valid JSON: " + e.what());
+    die(program, "config file '" + path + "' is not valid JSON: " + e.what());
   }
 }
 
@@ -350,6 +356,7 @@ class BeliefDump {
       for (std::size_t i = 0; i < params.size(); ++i) h += ",task_" + std::to_string(i);
       h += ",episode,step";
       for (sb::Index i = 0; i < obs.size(); ++i) h += ",state_" + std::to_string(i);
+      for (sb::Index i = 0; i < obs.size(); ++i) h += ",next_state_" + std::to_string(i);
       for (sb::Index i = 0; i < act.size(); ++i) h += ",action_" + std::to_string(i);
       h += ",reward,success";
       for (const char* name : {"mu_r", "logvar_r", "mu_l", "logvar_l", "mu_mix", "logvar_mix"})
@@ -367,6 +374,7 @@ class BeliefDump {
     for (double p : params) num(p);
     row += "," + std::to_string(s.episode) + "," + std::to_string(s.step);
     for (sb::Index i = 0; i < obs.size(); ++i) num(obs[i]);
+    for (sb::Index i = 0; i < obs.size(); ++i) num((*s.next_observation)[i]);
     for (sb::Index i = 0; i < act.size(); ++i) num(act[i]);
     num(s.result->reward);
     row += s.result->success ? ",1" : ",0";
@@ -670,15 +678,15 @@ int main(int argc, char** argv, const Ex& ex) {
       if (!sections.count("config")) throw std::runtime_error("it has no config section (written by an older version)");
       doc = Json::parse(sections.at("config"));
     } catch (const std::exception& e) {
-      fail(program, std::string("cannot ") + (resume ? "resume" : "evaluate") + " from '" + ckpt.string() + "': " + e.what());
+      die(program, std::string("cannot ") + (resume ? "resume" : "evaluate") + " from '" + ckpt.string() + "': " + e.what());
     }
     what = "in checkpoint " + ckpt.string();
     if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
                    cli.vae_updates || cli.dump_beliefs || !cli.env_values.empty() || !cli.out.empty()))
-      fail(program, "--resume takes the run's configuration from its checkpoint; only --threads and --checkpoint-every may be given");
+      die(program, "--resume takes the run's configuration from its checkpoint; only --threads and --checkpoint-every may be given");
     if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
                       cli.vae_updates || cli.checkpoint_every))
-      fail(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
+      die(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
                     "--overwrite, --dump-beliefs and the environment's OOD flags may be given");
   } else if (!cli.config_file.empty()) {
     doc = read_json_file(program, cli.config_file);
@@ -695,7 +703,7 @@ int main(int argc, char** argv, const Ex& ex) {
     ood = ex.make_ood(e.env, *tasks);
   } catch (const sb::ConfigError& err) {
     const std::string path = config_error_path(err.what(), e.env, "tasks");
-    fail(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
+    die(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
   }
   sb::Rng init_rng(e.run.seed + 1);
   std::optional<typename Ex::Trainer> trainer;
@@ -703,7 +711,7 @@ int main(int argc, char** argv, const Ex& ex) {
     trainer.emplace(*tasks, e.trainer, init_rng);
   } catch (const sb::ConfigError& err) {
     const std::string path = config_error_path(err.what(), e.trainer, "trainer");
-    fail(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
+    die(program, "invalid config " + what + ": " + err.what() + (path.empty() ? "" : " (key " + path + ")"));
   }
   if (cli.dump_config) {
     std::fwrite(config_text.data(), 1, config_text.size(), stdout);
@@ -716,7 +724,7 @@ int main(int argc, char** argv, const Ex& ex) {
   }
   if (out.empty()) out = ex.default_out;
   if (!resume && fs::exists(out) && !fs::is_empty(out) && !cli.overwrite)
-    fail(program, "output folder '" + out + "' exists and is not empty; choose another --out or pass --overwrite");
+    die(program, "output folder '" + out + "' exists and is not empty; choose another --out or pass --overwrite");
   try {
     if (eval_only) {
       const sb::Index episodes = cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task;

@@ -36,7 +36,8 @@ struct EvaluationStep {
   Index task = 0;     ///< position of the task in the evaluated list
   Index episode = 0;  ///< inner episode 0..N-1
   Index step = 0;     ///< step within the inner episode, 0..H-1
-  const Eigen::VectorXd* observation = nullptr;
+  const Eigen::VectorXd* observation = nullptr;       ///< what the policy acted on
+  const Eigen::VectorXd* next_observation = nullptr;  ///< the observation after the step
   const Eigen::VectorXd* action = nullptr;
   const StepResult* result = nullptr;
   const Matrix<S>* mu_r = nullptr;
@@ -193,6 +194,7 @@ class MetaTrainer {
         info.episode = episode;
         info.step = env.step_in_episode() - 1;
         info.observation = &obs;
+        info.next_observation = &env.observation();
         info.action = &action;
         info.result = &r;
         info.mu_mix = x_.middleRows(d_o, k);

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# JSON configs and evaluation-only runs of an example, end to end:
+# - a run's config.json replays it bit for bit (--config DIR/config.json: same eval.csv apart from
+#   wall_seconds, same training state), and --dump-config of it gives it back unchanged;
+# - flags override the file; unknown keys, wrong types and invalid values are refused with the key's
+#   path and the value;
+# - --eval-only RUN --episodes K evaluates the checkpoint with K episodes per meta-episode, writes
+#   eval.csv, beliefs.csv and summary.json, leaves the run untouched and is deterministic.
+# Usage: config_and_eval_only.sh EXAMPLE_BINARY
+set -euo pipefail
+bin="$1"
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+fails=0
+check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fails=$((fails + 1)); fi; }
+expect_error() {  # name, expected text, command...
+  local name="$1" text="$2"
+  shift 2
+  if "$@" > "$dir/err.log" 2>&1; then echo "FAIL: $name (accepted)"; fails=$((fails + 1)); return; fi
+  if grep -qF -- "$text" "$dir/err.log"; then echo "ok: $name"; else
+    echo "FAIL: $name: expected '$text' in:"; cat "$dir/err.log"; fails=$((fails + 1)); fi
+}
+strip_wall() { cut -d, -f1,2,4- "$1"; }
+args=(--preset fast --seed 5 --iterations 2 --eval-every 1 --rl-updates 20 --vae-updates 2 --threads 1
+      --checkpoint-every 2 --ood-radius 1.2)
+
+"$bin" "${args[@]}" --out "$dir/a" > "$dir/a.log"
+"$bin" --config "$dir/a/config.json" --out "$dir/b" > "$dir/b.log"
+check "replay: same eval.csv" 'diff <(strip_wall "$dir/a/eval.csv") <(strip_wall "$dir/b/eval.csv") > /dev/null'
+check "replay: same training state" '[ "$("$bin" --checkpoint-digest "$dir/a")" = "$("$bin" --checkpoint-digest "$dir/b")" ]'
+check "replay: same config.json" 'cmp -s "$dir/a/config.json" "$dir/b/config.json"'
+"$bin" --config "$dir/a/config.json" --dump-config > "$dir/dumped.json"
+check "--dump-config of a config.json is that file" 'cmp -s "$dir/a/config.json" "$dir/dumped.json"'
+"$bin" "${args[@]}" --dump-config > "$dir/flags.json"
+check "--dump-config of the flags is the run's config.json" 'cmp -s "$dir/a/config.json" "$dir/flags.json"'
+"$bin" "${args[@]}" --out "$dir/never" --dump-config > /dev/null
+check "--dump-config writes no run folder" '[ ! -e "$dir/never" ]'
+"$bin" --config "$dir/a/config.json" --iterations 7 --seed 9 --dump-config > "$dir/override.json"
+check "flags override the file" 'python3 -c "import json,sys; c=json.load(open(sys.argv[1])); sys.exit(not (c[\"trainer\"][\"iterations\"] == 7 and c[\"run\"][\"seed\"] == 9 and c[\"trainer\"][\"agent\"][\"critic_optimizer\"][\"lr\"] == 3e-4))" "$dir/override.json"'
+# A partial file: omitted keys keep the preset's values.
+printf '{"run": {"preset": "reference"}, "trainer": {"agent": {"gamma": 0.5}}}\n' > "$dir/partial.json"
+"$bin" --config "$dir/partial.json" --dump-config > "$dir/partial_full.json"
+check "a partial file keeps the preset's other values" 'python3 -c "import json,sys; c=json.load(open(sys.argv[1])); t=c[\"trainer\"]; sys.exit(not (t[\"agent\"][\"gamma\"] == 0.5 and t[\"iterations\"] == 4000 and t[\"rl_updates_per_iteration\"] == 1000))" "$dir/partial_full.json"'
+
+edit() {  # python expression on the loaded config `c`, written to $dir/bad.json
+  python3 -c "import json,sys; c=json.load(open(sys.argv[1])); $1; json.dump(c, open(sys.argv[2], 'w'))" "$dir/a/config.json" "$dir/bad.json"
+}
+edit 'c["trainer"]["agent"]["critic_optimizer"]["lrr"] = 1e-3'
+expect_error "unknown key named with its path" "trainer.agent.critic_optimizer.lrr: unknown key" "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["trainer"]["agent"]["critic_optimizer"]["lr"] = "fast"'
+expect_error "wrong type named with its path and value" 'trainer.agent.critic_optimizer.lr: expected a number (or null for NaN), got "fast"' "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["trainer"]["agent"]["critic_optimizer"]["lr"] = -0.5'
+expect_error "invalid value: the library's check, with the key" "got -0.5 (key trainer.agent.critic_optimizer.lr)" "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["trainer"]["batch_per_task"] = 2.5'
+expect_error "integer field given a fraction" "trainer.batch_per_task: expected an integer, got 2.5" "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["trainer"]["learner"]["belief"]["offset"] = "sideways"'
+expect_error "unknown enum name" 'trainer.learner.belief.offset: expected one of none, outside, inside, got "sideways"' "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["tasks"]["task_set"]["num_train"] = 99'
+expect_error "task-set check with its key" "(key tasks.task_set.num_train)" "$bin" --config "$dir/bad.json" --dump-config
+edit 'c["environment"] = "HalfCheetahVel"'
+expect_error "another environment's config" 'environment: "HalfCheetahVel" is not this program' "$bin" --config "$dir/bad.json" --dump-config
+printf '{"trainer": ' > "$dir/broken.json"
+expect_error "malformed JSON" "is not valid JSON" "$bin" --config "$dir/broken.json" --dump-config
+expect_error "a run folder is never overwritten" "exists and is not empty" "$bin" --config "$dir/a/config.json" --out "$dir/a"
+
+# Evaluation only.
+before=$(sha256sum "$dir/a/checkpoints/latest.ckpt" "$dir/a/eval.csv" "$dir/a/config.json" | sha256sum)
+"$bin" --eval-only "$dir/a" --episodes 3 --threads 1 > "$dir/e1.log"
+out="$dir/a/eval_only_3ep"
+check "eval-only writes its files" '[ -s "$out/eval.csv" ] && [ -s "$out/beliefs.csv" ] && [ -s "$out/summary.json" ]'
+check "eval-only: 3 episodes per meta-episode" 'head -1 "$out/eval.csv" | grep -q "return_ep3$"'
+check "eval-only: eval and OOD rows" '[ "$(cut -d, -f4 "$out/eval.csv" | tail -n +2 | tr "\n" " ")" = "eval ood_1.2 " ]'
+check "eval-only: the checkpoint's iteration" '[ "$(tail -1 "$out/eval.csv" | cut -d, -f1)" = 2 ]'
+check "eval-only dump: episodes 0..2 of 60 steps on 20 eval + 20 OOD tasks" 'python3 - "$out/beliefs.csv" <<"EOF"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+ok = len(rows) == 40 * 3 * 60
+ok = ok and {r["episode"] for r in rows} == {"0", "1", "2"} and {r["split"] for r in rows} == {"eval", "ood-1.2"}
+ok = ok and max(int(r["step"]) for r in rows) == 59 and all(k in rows[0] for k in ("task_0", "mu_r_9", "logvar_l_9", "mu_mix_0"))
+sys.exit(not ok)
+EOF'
+check "eval-only leaves the run untouched" '[ "$before" = "$(sha256sum "$dir/a/checkpoints/latest.ckpt" "$dir/a/eval.csv" "$dir/a/config.json" | sha256sum)" ]'
+"$bin" --eval-only "$dir/a/checkpoints/latest.ckpt" --episodes 3 --threads 1 --out "$dir/e2" > "$dir/e2.log"
+check "eval-only is deterministic (file or folder)" 'cmp -s "$out/beliefs.csv" "$dir/e2/beliefs.csv" && cmp -s "$out/eval.csv" "$dir/e2/eval.csv"'
+expect_error "eval-only does not overwrite" "exists and is not empty" "$bin" --eval-only "$dir/a" --episodes 3
+"$bin" --eval-only "$dir/a" --threads 1 --out "$dir/e3" > /dev/null
+# One start-state draw per meta-episode: the first 2 episodes of a 3-episode evaluation are the
+# 2-episode evaluation (same start states and actions, so the same rows and per-episode returns).
+check "the first 2 of 3 episodes are the 2-episode evaluation" 'diff <(awk -F, "NR == 1 || \$6 < 2" "$out/beliefs.csv") "$dir/e3/beliefs.csv" > /dev/null && [ "$(cut -d, -f7,8 "$out/eval.csv")" = "$(cut -d, -f7,8 "$dir/e3/eval.csv")" ]'
+expect_error "--episodes needs --eval-only" "--episodes is for --eval-only" "$bin" --episodes 3
+expect_error "resume keeps its config" "only --threads and --checkpoint-every" "$bin" --resume "$dir/a" --seed 3
+
+echo "$fails failed"
+[ "$fails" -eq 0 ]
