@@ -4,6 +4,11 @@
 #include <simbelief/nn/linear.hpp>
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/nn/parameters.hpp>
+#include <simbelief/detail/lanes.hpp>
+
+#include <stdexcept>
+#include <thread>
+#include <tuple>
 
 #include "support/allocation_counter.hpp"
 #include "support/gradcheck.hpp"
@@ -172,4 +177,61 @@ TEST_CASE("parameters: Polyak (spec §9 item 13) and gradient clipping (item 15)
   small << 0.3, 0.4;
   sb::clip_by_global_norm(small, 1.0);
   CHECK(small[0] == 0.3);  // below the limit: untouched
+}
+
+TEST_CASE("MLP: products cut over two lanes give the same bits as one thread, with no allocation") {
+  sb::Rng rng(11);
+  sb::MLP net(23, 3, {.hidden = {128, 64}, .hidden_activation = sb::Activation::elu}, rng);
+  for (sb::Index batch : {sb::Index(300), sb::Index(1000), sb::Index(4096)}) {
+    CAPTURE(batch);
+    sb::Matrix<float> x(23, batch), dy(3, batch);
+    sb::fill_standard_normal(x, rng);
+    sb::fill_standard_normal(dy, rng);
+    auto run = [&](sb::detail::WorkerLane* lane) {
+      sb::detail::LaneScope scope(lane);
+      net.zero_grad();
+      sb::Matrix<float> y = net.forward(x);
+      sb::Matrix<float> dx = net.backward(dy);
+      sb::Matrix<float> p = net.predict(x);
+      return std::tuple{y, dx, p, sb::Vector<float>(net.gradients())};
+    };
+    const auto [y1, dx1, p1, g1] = run(nullptr);
+    sb::detail::WorkerLane lane;
+    const auto [y2, dx2, p2, g2] = run(&lane);
+    CHECK(y1 == y2);
+    CHECK(dx1 == dx2);
+    CHECK(p1 == p2);
+    CHECK(g1 == g2);
+  }
+  sb::Matrix<float> x = sb::Matrix<float>::Random(23, 4096), dy = sb::Matrix<float>::Random(3, 4096);
+  sb::detail::WorkerLane lane;
+  sb::detail::LaneScope scope(&lane);
+  net.forward(x);
+  net.backward(dy);
+  sb::test::AllocationScope allocations;
+  for (int i = 0; i < 3; ++i) {
+    net.forward(x);
+    net.backward(dy);
+  }
+  CHECK(allocations.count() == 0);
+}
+
+TEST_CASE("WorkerLane: runs, takes back unstarted jobs, and reports what a job throws") {
+  sb::detail::WorkerLane lane;
+  int value = 0;
+  auto job = [&] { value += 1; };
+  for (int i = 0; i < 100; ++i) {
+    while (!lane.try_claim()) std::this_thread::yield();  // it frees itself just after wait() returns
+    lane.post(job);
+    if (lane.try_cancel()) job();
+    else lane.wait();
+    while (!lane.try_claim()) std::this_thread::yield();  // the lane frees itself after a cancelled job too
+    lane.post(job);
+    lane.wait();
+  }
+  CHECK(value == 200);
+  auto bad = [] { throw std::runtime_error("job failed"); };
+  while (!lane.try_claim()) std::this_thread::yield();
+  lane.post(bad);
+  CHECK_THROWS_WITH(lane.wait(), "job failed");
 }

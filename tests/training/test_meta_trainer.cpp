@@ -93,6 +93,32 @@ TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads")
   CHECK(a.second == c.second);  // the VAE thread changes nothing but the wall time
 }
 
+TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 threads (second-core lane)") {
+  auto run = [](sb::Index threads) {
+    sb::Rng rng(31);
+    auto c = tiny_config();
+    c.agent.policy.net = {.hidden = {64, 64}};
+    c.agent.critic.net = {.hidden = {64, 64}};
+    c.learner.latent_belief_hidden = {64};
+    c.meta_batch = 16;
+    c.batch_per_task = 128;  // 2048 rows: the critic step runs on the lane, products are cut in two
+    c.threads = threads;
+    Trainer trainer(small_tasks(rng), c, rng);
+    for (sb::Index t = 0; t < 8; ++t) trainer.collect_meta_episode(t, true, rng);
+    for (int u = 0; u < 4; ++u) REQUIRE(trainer.rl_update_once(rng).finite);
+    std::vector<float> params;
+    auto append = [&](const auto& v) { params.insert(params.end(), v.data(), v.data() + v.size()); };
+    append(trainer.agent().policy().parameters());
+    append(trainer.agent().critic().net(0).parameters());
+    append(trainer.agent().critic().net(1).parameters());
+    append(trainer.learner().latent_network().parameters());
+    return params;
+  };
+  const auto one = run(1), two = run(2);
+  REQUIRE(one.size() == two.size());
+  CHECK(one == two);
+}
+
 TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {
   const auto start = std::chrono::steady_clock::now();
   sb::Rng task_rng(3);

@@ -4,6 +4,7 @@
 #pragma once
 #include <simbelief/core/types.hpp>
 #include <simbelief/detail/gemm.hpp>
+#include <simbelief/detail/lanes.hpp>
 #include <simbelief/nn/activation.hpp>
 
 namespace simbelief::detail {
@@ -14,6 +15,8 @@ template <class S>
 using MutableMap = Eigen::Map<Matrix<S>>;
 
 /// y = act(W x + b) into a preallocated-on-demand buffer (resized only when the shape changes).
+/// Large batches are cut into two column halves (lanes.hpp) that may run on two cores; the cut is
+/// on the product's own block boundary, so the result is the same bits either way.
 template <class S, class DX>
 void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::MatrixBase<DX>& x, Activation act,
                    Matrix<S>& y) {
@@ -21,10 +24,20 @@ void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::Matrix
   const Eigen::Map<const Vector<S>> b(bias, weight.rows());
   // Start from the broadcast bias and accumulate the product: saves the zero-fill Eigen does for
   // `=` and a separate bias pass.
-  y.colwise() = b;
-  gemm_accumulate(y, weight, x);
-  Eigen::ArrayWrapper<Matrix<S>> a(y);
-  apply_activation(act, a);
+  auto columns = [&](Index first, Index count) {
+    auto y_part = y.middleCols(first, count);
+    y_part.colwise() = b;
+    gemm_accumulate(y_part, weight, x.middleCols(first, count));
+    Eigen::ArrayWrapper<decltype(y_part)> a(y_part);
+    apply_activation(act, a);
+  };
+  const Index n = x.cols(), cut = column_cut(n);
+  if (cut == 0) {
+    columns(0, n);
+    return;
+  }
+  run_halves(double(weight.rows()) * double(weight.cols()) * double(n),
+             [&](int half) { half == 0 ? columns(0, cut) : columns(cut, n - cut); });
 }
 
 /// Backward of dense_forward. `dz` holds dL/dy on entry and dL/dz (pre-activation) on exit.
@@ -32,23 +45,46 @@ void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::Matrix
 template <class S, class DX>
 void dense_backward_parameters(Matrix<S>& dz, const Matrix<S>& y, const Eigen::MatrixBase<DX>& x, Activation act,
                                S* weight_grad, S* bias_grad) {
-  Eigen::ArrayWrapper<Matrix<S>> dza(dz);
-  multiply_activation_derivative(act, dza, y.array());
-  if (weight_grad != nullptr) {
-    MutableMap<S> dw(weight_grad, dz.rows(), x.rows());
-    gemm_accumulate(dw, dz, x.transpose());
-    Eigen::Map<Vector<S>> db(bias_grad, dz.rows());
-    db.noalias() += dz.rowwise().sum();
+  const Index m = dz.rows(), n = dz.cols(), cut = row_cut(m, n);
+  // Output rows are independent (both the activation derivative and the weight gradient's sums), so
+  // two row halves may run on two cores with the same bits.
+  auto rows = [&](Index first, Index count) {
+    auto dz_part = dz.middleRows(first, count);
+    Eigen::ArrayWrapper<decltype(dz_part)> dza(dz_part);
+    multiply_activation_derivative(act, dza, y.middleRows(first, count).array());
+    if (weight_grad != nullptr) {
+      MutableMap<S> dw(weight_grad, m, x.rows());
+      auto dw_part = dw.middleRows(first, count);
+      gemm_accumulate(dw_part, dz_part, x.transpose());
+      Eigen::Map<Vector<S>> db(bias_grad, m);
+      db.segment(first, count).noalias() += dz_part.rowwise().sum();
+    }
+  };
+  if (cut == 0) {
+    rows(0, m);
+    return;
   }
+  run_halves(double(m) * double(x.rows()) * double(n),
+             [&](int half) { half == 0 ? rows(0, cut) : rows(cut, m - cut); });
 }
 
 }  // namespace simbelief::detail
 
 namespace simbelief::detail {
-/// dx = W^T dz (heap-free; see gemm.hpp).
+/// dx = W^T dz (heap-free; see gemm.hpp), in two column halves on large batches (see dense_forward).
 template <class S>
 void dense_backward_input(const ConstMap<S>& weight, const Matrix<S>& dz, Matrix<S>& dx) {
   dx.resize(weight.cols(), dz.cols());
-  gemm_assign(dx, weight.transpose(), dz);
+  auto columns = [&](Index first, Index count) {
+    auto dx_part = dx.middleCols(first, count);
+    gemm_assign(dx_part, weight.transpose(), dz.middleCols(first, count));
+  };
+  const Index n = dz.cols(), cut = column_cut(n);
+  if (cut == 0) {
+    columns(0, n);
+    return;
+  }
+  run_halves(double(weight.rows()) * double(weight.cols()) * double(n),
+             [&](int half) { half == 0 ? columns(0, cut) : columns(cut, n - cut); });
 }
 }  // namespace simbelief::detail

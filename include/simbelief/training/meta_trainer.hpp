@@ -6,6 +6,7 @@
 #include <simbelief/belief/bisim_belief_learner.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/detail/lanes.hpp>
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/rl/sac.hpp>
@@ -14,6 +15,7 @@
 #include <simbelief/rl/twin_critic.hpp>
 
 #include <chrono>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -91,7 +93,7 @@ class MetaTrainer {
     Index vae_sequences_per_task = 2;       ///< meta-episodes per task per VAE update
     Index policy_buffer_capacity = 1000000; ///< rows per task (grows on demand)
     Index vae_buffer_capacity = 50000;      ///< rows per task (FIFO of floor(C/T) meta-episodes)
-    Index threads = 1;                      ///< 2: VAE updates run beside the RL updates (same results)
+    Index threads = 1;                      ///< 2: VAE updates beside the RL updates, the critic step beside the latent step, large products cut over both cores (same results)
     Index parallel_latent_min_rows = 2048;  ///< with 2 threads, the latent step runs beside the critic step from this batch size (bench_meta_trainer: it pays at 4096 rows, not at 1024)
     bool fix_reset_after_encode = false;    ///< B4 fix: zero h after, not before, the last transition
     bool fix_warmup_actions = false;        ///< B5 fix: warm-up actions uniform in [-1, 1]
@@ -370,6 +372,10 @@ class MetaTrainer {
   }
 
   void rl_update(Rng& rng, IterationStats& stats) {
+    // With 2 threads every large product is cut in two halves that may run on the second core
+    // (detail/lanes.hpp); the cut depends only on shapes, so the results do not depend on it.
+    if (config_.threads > 1 && !lane_) lane_ = std::make_unique<detail::WorkerLane>();
+    detail::LaneScope lane_scope(config_.threads > 1 ? lane_.get() : nullptr);
     policy_buffers_.sample(update_tasks_, config_.batch_per_task, rng, batch_);
     learner_.build_agent_inputs(batch_, agent_batch_.obs, agent_batch_.next_obs);
     agent_batch_.action = batch_.action;
@@ -378,14 +384,22 @@ class MetaTrainer {
     SACStats sac;
     const bool offset = config_.learner.belief.offset != OffsetMode::none;
     // The critic step (SAC parameters) and the latent step (psi_l, g, T_l, R_l, I_l, offset net)
-    // read the same inputs and write disjoint state, so with 2 threads they run side by side.
+    // read the same inputs and write disjoint state, so with 2 threads the critic step runs on the
+    // lane beside the latent step, whose products take the lane's half again once the critic is done.
     // The latent step has its own random stream either way, so the results do not depend on it.
     Rng latent_rng(rng());
     auto latent_work = [&] { stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng); };
-    if (config_.threads > 1 && !offset && batch_.size() >= config_.parallel_latent_min_rows) {
-      std::thread worker(latent_work);
-      agent_.update_critic(agent_batch_, rng, sac, false);
-      worker.join();
+    if (config_.threads > 1 && !offset && batch_.size() >= config_.parallel_latent_min_rows && lane_->try_claim()) {
+      auto critic_work = [&] { agent_.update_critic(agent_batch_, rng, sac, false); };
+      lane_->post(critic_work);
+      try {
+        latent_work();
+      } catch (...) {
+        if (!lane_->try_cancel()) lane_->wait();
+        throw;
+      }
+      if (lane_->try_cancel()) critic_work();  // the lane never started (busy machine): run it here
+      else lane_->wait();
     } else {
       agent_.update_critic(agent_batch_, rng, sac, offset);
       if (offset) learner_.offset_critic_step(agent_.critic_obs_gradient());
@@ -399,6 +413,7 @@ class MetaTrainer {
 
   Tasks tasks_;
   Config config_;
+  std::unique_ptr<detail::WorkerLane> lane_;  // the second core's lane (threads = 2), made on first use
   Env env_;
   Learner learner_;
   Agent agent_;
