@@ -5,18 +5,27 @@
 // Both loops do the same physics work per env step: write 6 controls, frame_skip mj_step calls, read
 // x for the velocity, and an env-style reset (mj_resetData, noise, mj_forward) every H = 200 steps.
 // The adapter adds argument checks, clipping, the reward and the observation. Actions are drawn before
-// the timed loop. BM_*_Interleaved alternates 1000-step blocks of both loops, so load changes on a
-// shared machine hit both equally; its counter `overhead` = adapter time / raw time - 1 (target <= 0.10).
+// the timed loop. BM_*_Interleaved alternates 1000-step blocks of both loops and times each block with
+// the thread's CPU clock, so other processes on a shared machine hit neither; its counter `overhead` =
+// adapter CPU time / raw CPU time - 1 (target <= 0.10). (The plain benchmarks' items_per_second are
+// also per CPU second, Google Benchmark's default.)
 #include <benchmark/benchmark.h>
 #include <simbelief/adapters/mujoco/mujoco.hpp>
 
-#include <chrono>
+#include <ctime>
 #include <vector>
 
 namespace sb = simbelief;
 
 namespace {
 constexpr int kHorizon = 200;
+
+// CPU seconds of the calling thread (unaffected by other processes).
+double thread_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 
 std::vector<Eigen::VectorXd> make_actions(int n) {
   sb::Rng rng(7);
@@ -123,15 +132,14 @@ void BM_Interleaved(benchmark::State& state) {
   std::size_t ka = 0, kr = 0;
   int ta = 0, tr = 0;
   double adapter_s = 0, raw_s = 0;
-  using clock = std::chrono::steady_clock;
   for (auto _ : state) {
-    const auto t0 = clock::now();
+    const double t0 = thread_seconds();
     benchmark::DoNotOptimize(raw_block<Env>(sim, frame_skip, actions, kr, tr, rng_r, 1000));
-    const auto t1 = clock::now();
+    const double t1 = thread_seconds();
     benchmark::DoNotOptimize(adapter_block(env, actions, ka, ta, rng_a, 1000));
-    const auto t2 = clock::now();
-    raw_s += std::chrono::duration<double>(t1 - t0).count();
-    adapter_s += std::chrono::duration<double>(t2 - t1).count();
+    const double t2 = thread_seconds();
+    raw_s += t1 - t0;
+    adapter_s += t2 - t1;
   }
   const double steps = double(state.iterations()) * 1000;
   state.counters["raw_steps_per_s"] = steps / raw_s;
@@ -142,9 +150,9 @@ void BM_Interleaved(benchmark::State& state) {
 
 BENCHMARK(BM_Raw<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Raw")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Adapter<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Adapter")->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Interleaved<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Interleaved<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_Raw<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Raw")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Adapter<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Adapter")->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Interleaved<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Interleaved<sb::WalkerRandParams>)->Name("BM_WalkerRandParams_Interleaved")->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 BENCHMARK_MAIN();
