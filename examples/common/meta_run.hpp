@@ -8,10 +8,12 @@
 #pragma once
 #include "config_json.hpp"
 
+#include <simbelief/export/policy_export.hpp>
 #include <simbelief/simbelief.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -429,12 +431,28 @@ inline std::string csv_row(long iteration, long env_steps, double secs, const st
   return row.str() + "\n";
 }
 
+/// --export-policy FILE: the trainer's adaptive policy as a dependency-free C++ header
+/// (simbelief::write_policy_header, docs/export.md), namespace = the file's stem as an identifier.
+template <class Trainer>
+void export_policy(const Trainer& trainer, const std::string& file) {
+  std::string name = fs::path(file).stem().string();
+  for (char& ch : name)
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  if (name.empty() || std::isdigit(static_cast<unsigned char>(name[0]))) name = "policy_" + name;
+  std::ostringstream header;
+  sb::write_policy_header(header, trainer, name);
+  if (fs::path(file).has_parent_path()) fs::create_directories(fs::path(file).parent_path());
+  sb::write_file_atomically(file, header.str());
+  std::printf("policy of iteration %ld exported to %s (namespace %s)\n", long(trainer.iteration()), file.c_str(),
+              name.c_str());
+}
+
 /// Trains, evaluates every `eval_every` iterations (and at the end), prints one progress line per
 /// evaluation and writes eval.csv, metrics.jsonl, summary.json (and dumps/) as it goes, so a
 /// killed run keeps its results; checkpoints every `checkpoint_every` iterations.
 template <class Ex>
 int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
-          const std::string& out, bool resume, const std::string& config_text) {
+          const std::string& out, bool resume, const std::string& config_text, const std::string& export_file = "") {
   const RunConfig& o = e.run;
   fs::create_directories(out);
   const sb::Index n_episodes = trainer.config().wrapper.episodes_per_task;
@@ -610,6 +628,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
   sb::write_file_atomically(fs::path(out) / "eval.csv", csv);
   sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);
   write_summary(secs);
+  if (!export_file.empty()) export_policy(trainer, export_file);
   const double iters = std::max(1.0, double(trainer.iteration()));
   std::printf("done: %ld iterations in %.1f s (per iteration: collection %.2f s, RL updates %.2f s, VAE updates %.2f s); "
               "results in %s\n", long(trainer.iteration()), secs, collect / iters, rl / iters, vae / iters, out.c_str());
@@ -621,13 +640,15 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
 /// checkpoint and nothing else of the run.
 template <class Ex>
 int evaluate_only(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
-                  const fs::path& ckpt, const std::string& out, sb::Index episodes, const std::string& config_text) {
+                  const fs::path& ckpt, const std::string& out, sb::Index episodes, const std::string& config_text,
+                  const std::string& export_file = "") {
   const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
   {
     std::stringstream state(sections.at("trainer"));
     sb::InputArchive ar(state);
     ar("trainer", trainer);
   }
+  if (!export_file.empty()) export_policy(trainer, export_file);
   fs::create_directories(out);
   sb::Rng eval_rng(e.run.seed ^ 0x9e3779b97f4a7c15ULL);
   const long it = long(trainer.iteration()), steps = long(trainer.env_steps());
@@ -687,7 +708,7 @@ int main(int argc, char** argv, const Ex& ex) {
     if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
                       cli.vae_updates || cli.checkpoint_every))
       die(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
-                    "--overwrite, --dump-beliefs and the environment's OOD flags may be given");
+                    "--overwrite, --dump-beliefs, --export-policy and the environment's OOD flags may be given");
   } else if (!cli.config_file.empty()) {
     doc = read_json_file(program, cli.config_file);
     what = "file " + cli.config_file;
@@ -723,17 +744,19 @@ int main(int argc, char** argv, const Ex& ex) {
     out = (run / ("eval_only_" + std::to_string(cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task) + "ep")).string();
   }
   if (out.empty()) out = ex.default_out;
+  if (!cli.export_policy.empty() && fs::exists(cli.export_policy) && !cli.overwrite)
+    die(program, "--export-policy file '" + cli.export_policy + "' exists; choose another or pass --overwrite");
   if (!resume && fs::exists(out) && !fs::is_empty(out) && !cli.overwrite)
     die(program, "output folder '" + out + "' exists and is not empty; choose another --out or pass --overwrite");
   try {
     if (eval_only) {
       const sb::Index episodes = cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task;
-      return evaluate_only(ex, *trainer, e, ood, ckpt, out, episodes, config_text);
+      return evaluate_only(ex, *trainer, e, ood, ckpt, out, episodes, config_text, cli.export_policy);
     }
     std::printf("SimBelief, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n", ex.environment.c_str(),
                 e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
                 long(e.trainer.threads), e.run.ablation.c_str());
-    return train(ex, *trainer, e, ood, out, resume, config_text);
+    return train(ex, *trainer, e, ood, out, resume, config_text, cli.export_policy);
   } catch (const std::exception& err) {
     std::fprintf(stderr, "%s: %s\n", program.c_str(), err.what());
     return 1;

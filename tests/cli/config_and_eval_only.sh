@@ -87,6 +87,27 @@ expect_error "eval-only does not overwrite" "exists and is not empty" "$bin" --e
 # One start-state draw per meta-episode: the first 2 episodes of a 3-episode evaluation are the
 # 2-episode evaluation (same start states and actions, so the same rows and per-episode returns).
 check "the first 2 of 3 episodes are the 2-episode evaluation" 'diff <(awk -F, "NR == 1 || \$6 < 2" "$out/beliefs.csv") "$dir/e3/beliefs.csv" > /dev/null && [ "$(cut -d, -f7,8 "$out/eval.csv")" = "$(cut -d, -f7,8 "$dir/e3/eval.csv")" ]'
+# --export-policy: the checkpoint's policy as a standard-library-only header whose first action on
+# the first eval task equals the dumped one (the prior belief; the dumped state has 7 digits).
+"$bin" --eval-only "$dir/a" --threads 1 --out "$dir/e4" --export-policy "$dir/exported.hpp" > "$dir/e4.log"
+check "export: the header names its namespace after the file" 'grep -q "^namespace exported {" "$dir/exported.hpp"'
+cat > "$dir/use_policy.cpp" <<'CPP'
+#include "exported.hpp"
+#include <cstdio>
+#include <cstdlib>
+int main(int argc, char** argv) {
+  exported::State s;
+  exported::reset(s);
+  exported::real obs[exported::obs_dim], action[exported::action_dim];
+  for (int i = 0; i < exported::obs_dim && i + 1 < argc; ++i) obs[i] = exported::real(std::atof(argv[i + 1]));
+  exported::act(s, obs, action);
+  for (int i = 0; i < exported::action_dim; ++i) std::printf("%.9g\n", double(action[i]));
+}
+CPP
+check "export: the header compiles with the standard library only" '${CXX:-c++} -std=c++17 -O1 "$dir/use_policy.cpp" -o "$dir/use_policy"'
+state=$(python3 -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); print(' '.join(r['state_%d' % i] for i in range(3)))" "$dir/e4/beliefs.csv")
+check "export: its first action matches the dump" 'python3 -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); a=[float(x) for x in sys.argv[2:]]; sys.exit(not all(abs(a[i] - float(r[\"action_%d\" % i])) < 1e-4 for i in range(2)))" "$dir/e4/beliefs.csv" $("$dir/use_policy" $state)'
+expect_error "export: an existing header is not overwritten" "exists; choose another or pass --overwrite" "$bin" --eval-only "$dir/a" --out "$dir/e5" --export-policy "$dir/exported.hpp"
 expect_error "--episodes needs --eval-only" "--episodes is for --eval-only" "$bin" --episodes 3
 expect_error "resume keeps its config" "only --threads and --checkpoint-every" "$bin" --resume "$dir/a" --seed 3
 
