@@ -87,6 +87,7 @@ void describe(V& v, C& c) {
   v("goal_in_obs", c.tasks.env.goal_in_obs);
   v("distance_threshold", c.tasks.env.distance_threshold);
   v("episode_length", c.tasks.env.episode_length);
+  v("obs_position_scale", c.tasks.env.obs_position_scale);
   v("ee_step", c.tasks.env.action.ee_step);
   v("min_target_z", c.tasks.env.action.min_target_z);
   v("ik_damping", c.tasks.env.action.ik.damping);
@@ -161,13 +162,18 @@ int main(int argc, char** argv) {
   ex.default_out = "results/panda_reach";
   ex.presets = {{"fast", fast_preset}, {"reference", reference_preset}};
   ex.default_eval_every = [](const std::string&) { return 10L; };
-  ex.env_flags = {"--backend"};
-  ex.env_usage = "[--backend kinematic]   (bullet and mujoco are not built yet)   [--baselines]   (random and scripted "
-                 "policies' success on the seed's eval tasks)";
+  ex.env_flags = {"--backend", "--obs-position-scale"};
+  ex.env_usage = "[--backend kinematic]   (bullet and mujoco are not built yet)   [--obs-position-scale X]   (positions in "
+                 "the observation times X; 1 = the reference)\n       [--baselines]   (random and scripted policies' success "
+                 "on the seed's eval tasks)";
   ex.apply_env_flag = [](const std::string& flag, const std::vector<std::string>& values, PandaReachEnv& env) {
     for (const auto& v : values) {
-      if (v != "kinematic") throw std::invalid_argument(backend_error("invalid " + flag, v));
-      env.backend = v;
+      if (flag == "--obs-position-scale") {
+        env.tasks.env.obs_position_scale = example::parse_positive(flag, v);
+      } else {
+        if (v != "kinematic") throw std::invalid_argument(backend_error("invalid " + flag, v));
+        env.backend = v;
+      }
     }
   };
   ex.make_tasks = [](const PandaReachEnv& env, sb::Rng& rng) {

@@ -320,6 +320,15 @@ TEST_CASE("KinematicPandaReach: dimensions, observation layout and goal_in_obs")
   // the ee moves about 88 % of the commanded 5 cm
   CHECK(env.ee_position().x() - pa::grasp_point(pa::neutral_arm()).x() == doctest::Approx(0.044).epsilon(0.05));
 
+  Reach scaled({.obs_position_scale = 10.0});
+  scaled.set_task(goal);
+  const Eigen::VectorXd& os = scaled.reset(rng);
+  CHECK((os.head<3>() - 10.0 * pa::grasp_point(pa::neutral_arm())).norm() < 1e-15);
+  CHECK((os.tail<3>() - 10.0 * goal).norm() < 1e-15);
+  scaled.step(vec({1, 0, 0}));
+  CHECK(scaled.observation().segment<3>(3) == scaled.ee_velocity());  // velocities are not scaled
+  CHECK(scaled.distance_to_goal() == doctest::Approx(env.distance_to_goal()).epsilon(1e-12));  // nor is d
+
   Reach hidden({.goal_in_obs = false});
   CHECK(hidden.observation_dim() == 6);
   hidden.set_task(goal);
@@ -507,6 +516,7 @@ TEST_CASE("Panda: invalid configurations throw ConfigError naming the class, fie
   const auto reach_error = [](pa::ReachConfig c) { return config_error_message([&] { Reach env(c); }); };
   CHECK(reach_error({.distance_threshold = 0.0}) == "PandaReach::Config: distance_threshold must be > 0 and finite, got 0");
   CHECK(reach_error({.episode_length = 0}) == "PandaReach::Config: episode_length must be >= 1, got 0");
+  CHECK(reach_error({.obs_position_scale = 0.0}) == "PandaReach::Config: obs_position_scale must be > 0 and finite, got 0");
   CHECK(reach_error({.action = {.ee_step = -0.05}}) == "PandaReach::Config.action: ee_step must be > 0 and finite, got -0.05");
   CHECK(reach_error({.action = {.ik = {.max_iterations = 0}}}) ==
         "PandaReach::Config.action.ik: max_iterations must be >= 1, got 0");

@@ -34,7 +34,8 @@ namespace simbelief {
 ///   `done` is reported on step H (the reference env never ends an episode itself; its TimeLimit does).
 /// - Observation: ee position 3, ee velocity 3 (J(q) q-dot), [finger width 1 (Pick-And-Place)],
 ///   [cube position 3, Euler (pybullet convention) 3, linear velocity 3, angular velocity 3], [goal 3
-///   if `goal_in_obs`]. The action box is [-1, 1]^A.
+///   if `goal_in_obs`]; positions (ee, cube, goal) multiplied by `obs_position_scale` (1 = the
+///   reference). The action box is [-1, 1]^A.
 /// Steps allocate nothing.
 /// @tparam Backend models panda::PandaBackend (panda::PandaObjectBackend for tasks with a cube)
 /// @tparam Definition panda::ReachDefinition, panda::PushDefinition or panda::PickAndPlaceDefinition
@@ -149,20 +150,21 @@ class BasicPandaEnv {
     const panda::ArmFrames frames = panda::forward_kinematics(backend_.joint_positions());
     ee_position_ = frames.grasp_point;
     ee_velocity_ = panda::jacobian(frames).template topRows<3>() * backend_.joint_velocities();
+    const double scale = config_.obs_position_scale;  // positions only; velocities, angles, width unscaled
     Index i = 0;
-    obs_.segment<3>(i) = ee_position_;
+    obs_.segment<3>(i) = scale * ee_position_;
     obs_.segment<3>(i + 3) = ee_velocity_;
     i += 6;
     if constexpr (Definition::robot_obs_dim == 7) obs_(i++) = finger_width();
     if constexpr (Definition::has_object) {
       const panda::ObjectState& s = backend_.object_state();
-      obs_.segment<3>(i) = s.position;
+      obs_.segment<3>(i) = scale * s.position;
       obs_.segment<3>(i + 3) = panda::euler_from_quaternion(s.orientation);
       obs_.segment<3>(i + 6) = s.linear_velocity;
       obs_.segment<3>(i + 9) = s.angular_velocity;
       i += 12;
     }
-    if (config_.goal_in_obs) obs_.segment<3>(i) = goal();
+    if (config_.goal_in_obs) obs_.segment<3>(i) = scale * goal();
   }
 
   Config config_;

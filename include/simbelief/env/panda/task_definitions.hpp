@@ -44,6 +44,7 @@ struct ReachConfig {
   double distance_threshold = 0.05;  ///< reward -1 if d > this else 0; success if d < this (m)
   Index episode_length = 50;         ///< H (the reference's TimeLimit); `done` is reported on step H
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
+  double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
 };
 /// Panda-Push: push the cube to a goal on the table, gripper closed. Defaults are the reference's.
 struct PushConfig {
@@ -51,6 +52,7 @@ struct PushConfig {
   double distance_threshold = 0.05;  ///< reward -1 if d > this else 0; success if d < this (m)
   Index episode_length = 50;         ///< H; `done` is reported on step H
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
+  double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
   bool z_remap = true;  ///< the reference wrapper's a_z -> -0.4 + (a_z + 1) / 2 * 0.05 (always down); false: plain a_z
 };
 /// Panda-Pick-And-Place: bring the cube to a goal that may be in the air; the 4th action moves the
@@ -60,6 +62,7 @@ struct PickAndPlaceConfig {
   double distance_threshold = 0.05;  ///< reward -1 if d > this else 0; success if d < this (m)
   Index episode_length = 50;         ///< H; `done` is reported on step H
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
+  double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
 };
 
 /// Throws ConfigError naming the field unless the fields all task configs share are usable.
@@ -68,6 +71,8 @@ void validate_task_config(const Config& c, const char* where) {
   simbelief::detail::require(simbelief::detail::finite_positive(c.distance_threshold), where, "distance_threshold",
                              "must be > 0 and finite", c.distance_threshold);
   simbelief::detail::require(c.episode_length >= 1, where, "episode_length", "must be >= 1", c.episode_length);
+  simbelief::detail::require(simbelief::detail::finite_positive(c.obs_position_scale), where, "obs_position_scale",
+                             "must be > 0 and finite", c.obs_position_scale);
   validate(c.action, (std::string(where) + ".action").c_str());
 }
 
