@@ -11,6 +11,7 @@
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 
+#include <algorithm>
 #include <concepts>
 #include <cstdint>
 #include <istream>
@@ -145,8 +146,9 @@ class InputArchive {
       std::int64_t rows = 0, cols = 0;
       raw(&rows, sizeof(rows), name);
       raw(&cols, sizeof(cols), name);
-      if (rows < 0 || cols < 0 || rows * cols > (std::int64_t(1) << 40))
-        fail(name, "has an invalid shape");
+      if (rows < 0 || cols < 0 || (cols != 0 && rows > max_elements / cols))
+        fail(name, "has an invalid shape " + std::to_string(rows) + "x" + std::to_string(cols));
+      require_payload(name, std::uint64_t(rows) * std::uint64_t(cols), sizeof(S));
       const bool fixed_shape_mismatch = value.size() != 0 && (rows != value.rows() || cols != value.cols());
       if (fixed_shape_mismatch)
         fail(name, "has shape " + std::to_string(rows) + "x" + std::to_string(cols) + ", expected " +
@@ -161,7 +163,8 @@ class InputArchive {
       header(name, std::same_as<T, std::vector<double>> ? detail::ArchiveTag::vec_f64 : detail::ArchiveTag::vec_u8);
       std::int64_t n = 0;
       raw(&n, sizeof(n), name);
-      if (n < 0 || n > (std::int64_t(1) << 40)) fail(name, "has an invalid length");
+      if (n < 0 || n > max_elements) fail(name, "has an invalid length " + std::to_string(n));
+      require_payload(name, std::uint64_t(n), sizeof(typename T::value_type));
       T tmp(static_cast<std::size_t>(n));
       raw(tmp.data(), sizeof(typename T::value_type) * tmp.size(), name);
       value = std::move(tmp);
@@ -169,7 +172,8 @@ class InputArchive {
       header(name, detail::ArchiveTag::vec_i64);
       std::int64_t n = 0;
       raw(&n, sizeof(n), name);
-      if (n < 0 || n > (std::int64_t(1) << 40)) fail(name, "has an invalid length");
+      if (n < 0 || n > max_elements) fail(name, "has an invalid length " + std::to_string(n));
+      require_payload(name, std::uint64_t(n), sizeof(std::int64_t));
       T tmp(static_cast<std::size_t>(n));
       for (auto& x : tmp) {
         std::int64_t v = 0;
@@ -184,6 +188,27 @@ class InputArchive {
   }
 
  private:
+  static constexpr std::int64_t max_elements = std::int64_t(1) << 40;
+
+  // Refuses a length field that claims more bytes than the stream still holds, before anything is
+  // allocated for it (a corrupt 10^12 must not become a 4 TB allocation). Streams that cannot tell
+  // their size (not seekable) are read as they come and fail as truncated.
+  void require_payload(const std::string& name, std::uint64_t count, std::size_t element_bytes) {
+    const std::streampos here = is_.tellg();
+    if (here == std::streampos(-1)) return;
+    is_.seekg(0, std::ios::end);
+    const std::streampos end = is_.tellg();
+    is_.seekg(here);
+    if (end == std::streampos(-1) || !is_) {
+      is_.clear();
+      is_.seekg(here);
+      return;
+    }
+    const std::uint64_t left = std::uint64_t(std::streamoff(end - here));
+    if (count > left / std::max<std::size_t>(element_bytes, 1))
+      fail(name, "claims " + std::to_string(count) + " elements of " + std::to_string(element_bytes) +
+                     " bytes, but only " + std::to_string(left) + " bytes are left (corrupt length)");
+  }
   [[noreturn]] void fail(const std::string& name, const std::string& what) {
     throw SerializationError("InputArchive: entry '" + name + "' " + what);
   }

@@ -107,8 +107,8 @@ class BasicReplayBuffer {
  private:
   template <class Archive>
   void filled(const char* name, Matrix<S>& storage, Index rows, Archive& ar) {
-    Matrix<S> part;
-    if (storage.cols() >= size_) part = storage.leftCols(size_);
+    Matrix<S> part(rows, 0);  // rows x 0 also for a buffer that never stored a row
+    if (storage.cols() >= size_ && storage.rows() == rows) part = storage.leftCols(size_);
     ar(name, part);
     if (part.rows() != rows || part.cols() != size_)
       throw SerializationError(std::string("ReplayBuffer: entry '") + name + "' has the wrong shape");

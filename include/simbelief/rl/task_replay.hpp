@@ -109,13 +109,23 @@ class MetaEpisodeBuffer {
       auto& t = tasks_[i];
       const std::string p = "task" + std::to_string(i);
       std::int64_t count = std::int64_t(t.episodes.size());
+      Index next = t.next;
       ar((p + "_count").c_str(), count);
-      ar((p + "_next").c_str(), t.next);
+      ar((p + "_next").c_str(), next);
+      // Checked before anything is resized: a reader must never allocate for a corrupt count.
+      if (count < 0 || count > capacity_ || next < 0 || next >= capacity_)
+        throw SerializationError("MetaEpisodeBuffer: " + p + " has an inconsistent count " + std::to_string(count) +
+                                 " / next " + std::to_string(next) + " (capacity " + std::to_string(capacity_) + ")");
+      t.next = next;
       t.episodes.resize(std::size_t(count));
       for (std::size_t e = 0; e < t.episodes.size(); ++e) {
-        ar((p + "_a" + std::to_string(e)).c_str(), t.episodes[e].actions);
-        ar((p + "_o" + std::to_string(e)).c_str(), t.episodes[e].next_obs);
-        ar((p + "_r" + std::to_string(e)).c_str(), t.episodes[e].rewards);
+        Episode& ep = t.episodes[e];
+        ar((p + "_a" + std::to_string(e)).c_str(), ep.actions);
+        ar((p + "_o" + std::to_string(e)).c_str(), ep.next_obs);
+        ar((p + "_r" + std::to_string(e)).c_str(), ep.rewards);
+        if (ep.actions.rows() != act_dim_ || ep.actions.cols() != steps_ || ep.next_obs.rows() != obs_dim_ ||
+            ep.next_obs.cols() != steps_ || ep.rewards.rows() != 1 || ep.rewards.cols() != steps_)
+          throw SerializationError("MetaEpisodeBuffer: " + p + " episode " + std::to_string(e) + " has the wrong shape");
       }
     }
   }

@@ -242,10 +242,24 @@ class MetaTrainer {
     ar("iteration", iteration_);
     ar("env_steps", env_steps_);
     ar("update_tasks", update_tasks_);
+    const Index train_count = Index(tasks_.train_tasks().size());
+    if (iteration_ < 0 || env_steps_ < 0)
+      throw SerializationError("MetaTrainer: negative iteration " + std::to_string(iteration_) + " or env_steps " +
+                               std::to_string(env_steps_));
+    for (Index t : update_tasks_)
+      if (t < 0 || t >= train_count)
+        throw SerializationError("MetaTrainer: update task " + std::to_string(t) + " is not a train slot (0.." +
+                                 std::to_string(train_count - 1) + ")");
     ar("learner", learner_);
     ar("agent", agent_);
     ar("policy_buffers", policy_buffers_);
     ar("vae_buffers", vae_buffers_);
+    // After the first iteration every train task has data (the initial pool); updates sample them.
+    if (iteration_ > 0)
+      for (Index t = 0; t < train_count; ++t)
+        if (policy_buffers_.task(t).size() == 0 || vae_buffers_.episodes(t) == 0)
+          throw SerializationError("MetaTrainer: train task slot " + std::to_string(t) + " has no data at iteration " +
+                                   std::to_string(iteration_));
   }
 
   Index iteration() const noexcept { return iteration_; }
