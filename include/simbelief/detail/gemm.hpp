@@ -41,12 +41,23 @@ void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& 
   const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
   if (m == 0 || n == 0 || k == 0) return;
   if (n == 1) {
-    // One column (acting, batch 1): a fully specified order, dst_i <- fma(lhs_ij, rhs_j, dst_i) for
-    // j = 0..k-1, instead of Eigen's GEMV, whose scalar row tails round as the compiler's FMA
-    // heuristics decide. The exported policy (export/policy_export.hpp) mirrors exactly this.
-    for (Index j = 0; j < k; ++j) {
-      const S x = rhs.coeff(j, 0);
-      for (Index i = 0; i < m; ++i) dst.coeffRef(i, 0) = fused_multiply_add(lhs.coeff(i, j), x, dst.coeffRef(i, 0));
+    // One column (acting, batch 1): a fully specified order instead of Eigen's GEMV, whose scalar
+    // row tails round as the compiler's FMA heuristics decide. Per block of 256 columns (the GEMM's
+    // depth below), acc_i = fma(lhs_ij, rhs_j, acc_i) from 0 over j in order, then dst_i += acc_i:
+    // the GEMM's own per-element order, so a single column gives the bits of a batch column at the
+    // usual widths (rows a multiple of 128). The exported policy (export/policy_export.hpp) mirrors it.
+    constexpr Index depth = 256;
+    Eigen::Matrix<S, Eigen::Dynamic, 1, 0, 4096, 1> acc;  // on the stack for up to 4096 rows
+    for (Index i0 = 0; i0 < m; i0 += 4096) {
+      const Index rows = std::min<Index>(4096, m - i0);
+      for (Index p = 0; p < k; p += depth) {
+        acc.setZero(rows);
+        for (Index j = p; j < std::min(k, p + depth); ++j) {
+          const S x = rhs.coeff(j, 0);
+          for (Index i = 0; i < rows; ++i) acc[i] = fused_multiply_add(lhs.coeff(i0 + i, j), x, acc[i]);
+        }
+        for (Index i = 0; i < rows; ++i) dst.coeffRef(i0 + i, 0) += acc[i];
+      }
     }
     return;
   }

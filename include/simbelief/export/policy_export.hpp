@@ -114,13 +114,18 @@ inline real madd(real a, real b, real c) {  // Eigen's pmadd
 inline real max_of(real a, real b) { return b > a ? b : a; }  // Eigen's pmax(a, b) operand order
 inline real min_of(real a, real b) { return b < a ? b : a; }
 
-// y += W x for W (m x k, column-major): simbelief::detail::gemm_accumulate's one-column order.
+// y += W x for W (m x k, column-major): simbelief::detail::gemm_accumulate's one-column order
+// (per block of 256 columns, a sum from 0 in column order, then added to y).
 inline void gemv_accumulate(const real* w, int m, int k, const real* x, real* y) {
-  for (int j = 0; j < k; ++j) {
-    const real xj = x[j];
+  for (int p = 0; p < k; p += 256) {
+    const int end = k < p + 256 ? k : p + 256;
     for (int i = 0; i < m; ++i) {
-      if constexpr (gemv_fused) y[i] = std::fma(w[j * m + i], xj, y[i]);
-      else y[i] = y[i] + mul(w[j * m + i], xj);
+      real acc = real(0);
+      for (int j = p; j < end; ++j) {
+        if constexpr (gemv_fused) acc = std::fma(w[j * m + i], x[j], acc);
+        else acc = acc + mul(w[j * m + i], x[j]);
+      }
+      y[i] = y[i] + acc;
     }
   }
 }
