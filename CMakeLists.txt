@@ -57,8 +57,23 @@ if(SIMBELIEF_WITH_MUJOCO)
   target_compile_definitions(simbelief_mujoco INTERFACE SIMBELIEF_WITH_MUJOCO=1)
 endif()
 if(SIMBELIEF_WITH_BULLET)
-  message(FATAL_ERROR "SIMBELIEF_WITH_BULLET: the Bullet adapter is not implemented yet (see the Panda issue); "
-                      "configure with -DSIMBELIEF_WITH_BULLET=OFF")
+  # pkg-config, not BulletConfig.cmake (its include path is relative and it lists BulletInverseDynamics from
+  # the -extras package; environments.md §1). The double-precision build, as pybullet uses. Not REQUIRED, so
+  # that the error can name the Debian package.
+  find_package(PkgConfig)
+  if(PKG_CONFIG_FOUND)
+    pkg_check_modules(BULLET IMPORTED_TARGET bullet-float64)
+  endif()
+  if(NOT BULLET_FOUND)
+    message(FATAL_ERROR "SIMBELIEF_WITH_BULLET=ON but Bullet (pkg-config module 'bullet-float64') was not found. "
+                        "On Debian 12: apt-get install -y --no-install-recommends libbullet-dev pkg-config "
+                        "(or configure with -DSIMBELIEF_WITH_BULLET=OFF)")
+  endif()
+  # The Bullet Panda backend (headers under include/simbelief/adapters/bullet/): link this target.
+  add_library(simbelief_bullet INTERFACE)
+  add_library(simbelief::bullet ALIAS simbelief_bullet)
+  target_link_libraries(simbelief_bullet INTERFACE simbelief PkgConfig::BULLET)
+  target_compile_definitions(simbelief_bullet INTERFACE SIMBELIEF_WITH_BULLET=1)
 endif()
 
 # Flags for the project's own test, benchmark and example targets only; never put on the INTERFACE target.

@@ -52,5 +52,6 @@
 #include <simbelief/env/environment.hpp>
 #include <simbelief/env/panda/kinematic_reach.hpp>
 #include <simbelief/env/panda/panda_env.hpp>
+#include <simbelief/env/panda/scripted_policies.hpp>
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/env/task_split.hpp>
