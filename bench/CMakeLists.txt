@@ -22,3 +22,9 @@ if(SIMBELIEF_WITH_MUJOCO)
   simbelief_add_benchmark(mujoco)
   target_link_libraries(bench_mujoco PRIVATE simbelief::mujoco)
 endif()
+
+# Env steps/s of the Panda tasks on the Bullet backends, beside the kinematic Reach (-DSIMBELIEF_WITH_BULLET=ON).
+if(SIMBELIEF_WITH_BULLET)
+  simbelief_add_benchmark(bullet)
+  target_link_libraries(bench_bullet PRIVATE simbelief::bullet)
+endif()

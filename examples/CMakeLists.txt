@@ -9,12 +9,21 @@ endfunction()
 
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
-simbelief_add_example(panda_reach)  # kinematic backend only for now (no dependency)
+simbelief_add_example(panda_reach)  # --backend kinematic always; bullet with -DSIMBELIEF_WITH_BULLET=ON
 
 # MuJoCo task suites (-DSIMBELIEF_WITH_MUJOCO=ON).
 if(SIMBELIEF_WITH_MUJOCO)
   foreach(example cheetah_vel_sparse walker_rand_params mujoco_random_baseline)
     simbelief_add_example(${example})
     target_link_libraries(${example} PRIVATE simbelief::mujoco)
+  endforeach()
+endif()
+
+# Panda tasks on Bullet (-DSIMBELIEF_WITH_BULLET=ON): Push and Pick-And-Place, and panda_reach's --backend bullet.
+if(SIMBELIEF_WITH_BULLET)
+  target_link_libraries(panda_reach PRIVATE simbelief::bullet)
+  foreach(example panda_push panda_pick_and_place)
+    simbelief_add_example(${example})
+    target_link_libraries(${example} PRIVATE simbelief::bullet)
   endforeach()
 endif()

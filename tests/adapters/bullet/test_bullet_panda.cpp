@@ -177,20 +177,24 @@ TEST_CASE("Bullet Panda: scripted Reach succeeds on 50 of 50 tasks") {
   CHECK(last == 50);
 }
 
-TEST_CASE("Bullet Panda: scripted Push (plain z action) succeeds on at least 14 of 20 tasks") {
-  sb::Rng rng{73};
-  // The scripted pusher needs to lift its hand over the cube, so it runs without the reference wrapper's
-  // z remap (which always pushes the hand down; environments.md §3: 8/20 for a scripted policy).
-  const sb::BulletPandaPushTasks tasks({.env = {.z_remap = false}}, rng);
-  sb::BulletPandaPush env = tasks.make_environment();
-  int any = 0, last = 0;
-  for (sb::Index i = 0; i < 20; ++i) {
-    const Outcome o = scripted_episode(env, tasks.task(i), rng, push_policy);
-    any += o.any ? 1 : 0;
-    last += o.last ? 1 : 0;
+TEST_CASE("Bullet Panda: scripted Push succeeds on at least 14 of 20 tasks, with and without the z remap") {
+  // The pusher is written for the plain z action (it lifts its hand over the cube). Under the reference
+  // wrapper's z remap (always down, the default) it cannot lift, the pads slide on the table, and it
+  // pushes from table height instead; the prototype measured 8/20 there (environments.md §3).
+  for (const bool z_remap : {false, true}) {
+    sb::Rng rng{73};
+    const sb::BulletPandaPushTasks tasks({.env = {.z_remap = z_remap}}, rng);
+    sb::BulletPandaPush env = tasks.make_environment();
+    int any = 0, last = 0;
+    for (sb::Index i = 0; i < 20; ++i) {
+      const Outcome o = scripted_episode(env, tasks.task(i), rng, push_policy);
+      any += o.any ? 1 : 0;
+      last += o.last ? 1 : 0;
+    }
+    std::printf("Bullet scripted Push (z remap %s): %d/20 (any step), %d/20 (last step)\n", z_remap ? "on" : "off", any,
+                last);
+    CHECK(any >= 14);
   }
-  std::printf("Bullet scripted Push: %d/20 (any step), %d/20 (last step)\n", any, last);
-  CHECK(any >= 14);
 }
 
 TEST_CASE("Bullet Panda: scripted Pick-And-Place succeeds on at least 18 of 20 tasks") {

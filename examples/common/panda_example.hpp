@@ -1,0 +1,342 @@
+// SPDX-License-Identifier: MIT
+// The three Panda examples (panda_reach, panda_push, panda_pick_and_place) on the shared Example driver
+// (meta_run.hpp): presets (spec algorithm.md §7 panda columns), the "tasks" part of config.json per
+// backend, the --backend dispatch (the backend picks the C++ task type, so it is read before the driver
+// runs: from --backend, else from the --config file or the checkpoint of --resume / --eval-only, else
+// the program's default), and `--baselines` (random, zero-action and scripted success on the seed's
+// eval tasks).
+#pragma once
+#include "meta_run.hpp"
+
+#include <simbelief/env/panda/kinematic_reach.hpp>
+#include <simbelief/env/panda/scripted_policies.hpp>
+#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
+#include <simbelief/adapters/bullet/bullet.hpp>
+#endif
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace panda_example {
+namespace sb = simbelief;
+namespace pa = simbelief::panda;
+using example::Json;
+
+enum class Task { reach, push, pick_and_place };
+
+// The reference code's values (online_config/args_panda_*.py, spec algorithm.md §7 panda columns).
+// Reach: N = 2 episodes per task, the code's value (the paper's table says 3; spec §8 B14: follow the
+// code), 2000 iterations (paper 1000), [128, 128] networks. Push: N = 3, 2000 iterations (paper 4000);
+// Pick-And-Place: N = 3, 4000 iterations; both [128, 128, 128] and 3 VAE meta-episodes per task.
+template <class C>
+C reference_preset(Task task) {
+  C c;
+  auto& vae = c.learner.vae;
+  vae.encoder.hidden_dim = 128;
+  vae.encoder.latent_dim = 5;
+  vae.encoder.action_embedding = 16;
+  vae.encoder.state_embedding = 32;
+  vae.encoder.reward_embedding = 16;
+  vae.decoder.state_embedding = 32;
+  vae.decoder.hidden = {64, 32};
+  vae.kl_weight = 0.1;
+  auto& dyn = c.learner.dynamics;
+  dyn.reward = {.hidden = {64, 32}};
+  dyn.transition = {.hidden = {64}, .output_activation = sb::Activation::relu};  // trunk [64, 64]
+  dyn.inverse = {.hidden = {64, 64}};
+  dyn.action_embedding = 16;
+  dyn.transition_width = 64;
+  c.learner.vae_optimizer.lr = 1e-3;
+  c.learner.decoder_optimizer.lr = 1e-3;
+  const std::vector<sb::Index> hidden = task == Task::reach ? std::vector<sb::Index>{128, 128}
+                                                            : std::vector<sb::Index>{128, 128, 128};
+  c.agent.policy.net = {.hidden = hidden, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3};
+  c.agent.critic.net = {.hidden = hidden, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3};
+  c.agent.policy_optimizer.lr = 7e-5;
+  c.agent.critic_optimizer.lr = 7e-5;
+  c.agent.gamma = 0.9;
+  c.agent.alpha = 0.01;
+  c.agent.tau = 0.005;
+  c.agent.grad_clip_value = 18;
+  c.wrapper.episodes_per_task = task == Task::reach ? 2 : 3;
+  c.iterations = task == Task::pick_and_place ? 4000 : 2000;
+  c.rl_updates_per_iteration = 1000;
+  c.vae_updates_per_iteration = 25;
+  c.vae_sequences_per_task = task == Task::reach ? 2 : 3;
+  c.vae_buffer_capacity = 50000;
+  c.policy_buffer_capacity = 1000000;
+  return c;
+}
+
+// Tuned for 2 cores and a 30-minute budget; every difference from `reference` is listed in
+// docs/results.md with its reason. Reach (kinematic backend) as before; Push and Pick-And-Place simulate
+// ~800 env steps/s on Bullet, so they also collect fewer meta-episodes per iteration.
+template <class C>
+C fast_preset(Task task) {
+  C c = reference_preset<C>(task);
+  c.batch_per_task = 64;
+  c.vae_updates_per_iteration = 10;
+  c.agent.policy_optimizer.lr = 3e-4;
+  c.agent.critic_optimizer.lr = 3e-4;
+  c.vae_buffer_capacity = 20000;
+  c.policy_buffer_capacity = 100000;
+  if (task == Task::reach) {
+    c.iterations = 150;
+    c.rl_updates_per_iteration = 150;
+  } else {
+    c.iterations = 100;
+    c.rl_updates_per_iteration = 120;
+    c.initial_rollouts = 2;
+    c.rollouts_per_task = 2;
+  }
+  return c;
+}
+
+// ---- the "tasks" part of config.json ----
+/// The environment part of an example's config: the backend's name and the task set's Config.
+template <class TasksT>
+struct PandaEnv {
+  std::string backend;
+  typename TasksT::Config tasks{};
+};
+template <class T>
+struct is_panda_env : std::false_type {};
+template <class T>
+struct is_panda_env<PandaEnv<T>> : std::true_type {};
+
+template <class V, class B>
+  requires std::same_as<std::remove_const_t<B>, pa::KinematicBackendConfig>
+void describe_backend(V& v, B& b) {
+  v("substeps", b.substeps);
+  v("substep_dt", b.substep_dt);
+  v("position_gain", b.position_gain);
+}
+#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
+// Every scalar field of BulletBackendConfig (hand_half_extents, an array, keeps its default).
+template <class V, class B>
+  requires std::same_as<std::remove_const_t<B>, pa::BulletBackendConfig>
+void describe_backend(V& v, B& b) {
+  v("substeps", b.substeps);
+  v("substep_dt", b.substep_dt);
+  v("solver_iterations", b.solver_iterations);
+  v("gravity", b.gravity);
+  v("position_gain", b.position_gain);
+  v("velocity_gain", b.velocity_gain);
+  v("joint_limits", b.joint_limits);
+  v("link_collider_radius", b.link_collider_radius);
+  v("link_inertia_radius", b.link_inertia_radius);
+  v("link_inertia_length", b.link_inertia_length);
+  v("hand_box_offset", b.hand_box_offset);
+  v("link_linear_damping", b.link_linear_damping);
+  v("link_angular_damping", b.link_angular_damping);
+  v("cube_linear_damping", b.cube_linear_damping);
+  v("cube_angular_damping", b.cube_angular_damping);
+  v("scene_friction", b.scene_friction);
+  v("link_friction", b.link_friction);
+  v("collision_margin", b.collision_margin);
+}
+#endif
+
+template <class V, class C>
+  requires is_panda_env<std::remove_const_t<C>>::value
+void describe(V& v, C& c) {
+  v("backend", c.backend);
+  v("num_tasks", c.tasks.num_tasks);
+  v("num_train", c.tasks.num_train);
+  v("num_eval", c.tasks.num_eval);
+  auto& env = c.tasks.env;
+  v("goal_in_obs", env.goal_in_obs);
+  v("distance_threshold", env.distance_threshold);
+  v("episode_length", env.episode_length);
+  v("obs_position_scale", env.obs_position_scale);
+  v("ee_step", env.action.ee_step);
+  if constexpr (std::same_as<std::remove_cvref_t<decltype(env)>, pa::PickAndPlaceConfig>) {
+    v("finger_step", env.action.finger_step);
+  }
+  v("min_target_z", env.action.min_target_z);
+  v("ik_damping", env.action.ik.damping);
+  v("ik_max_iterations", env.action.ik.max_iterations);
+  v("ik_position_tolerance", env.action.ik.position_tolerance);
+  v("ik_orientation_tolerance", env.action.ik.orientation_tolerance);
+  if constexpr (requires { env.z_remap; }) v("z_remap", env.z_remap);
+  describe_backend(v, c.tasks.backend);
+}
+
+// ---- scripted policies of the baselines ----
+template <class Env>
+Eigen::VectorXd scripted_action(const Env& e) {
+  if constexpr (std::same_as<typename Env::Config, pa::PickAndPlaceConfig>) {
+    return pa::scripted_pick_and_place_action(e.ee_position(), e.finger_width(), e.backend().object_state().position,
+                                              e.goal());
+  } else if constexpr (std::same_as<typename Env::Config, pa::PushConfig>) {
+    return pa::scripted_push_action(e.ee_position(), e.backend().object_state().position, e.goal());
+  } else {
+    return pa::scripted_reach_action(e.ee_position(), e.goal());
+  }
+}
+
+// Success (goal held after any step, as MetaTrainer::evaluate counts it) of a policy over the eval
+// tasks, one meta-episode of N episodes each.
+template <class Tasks, class Policy>
+double baseline_success(const Tasks& tasks, sb::Index episodes, sb::Rng& rng, Policy&& policy) {
+  using Env = typename Tasks::Environment;
+  sb::BamdpWrapper<Env> env(tasks.make_environment(), {.episodes_per_task = episodes});
+  double successes = 0;
+  Eigen::VectorXd a(env.inner().action_dim());
+  for (sb::Index id : tasks.eval_tasks()) {
+    env.set_task(tasks.task(id));
+    env.reset(rng);
+    bool success = false;
+    while (!env.done()) {
+      policy(env.inner(), a, rng);
+      success = env.step(a).success || success;
+    }
+    successes += success ? 1.0 : 0.0;
+  }
+  return successes / double(tasks.eval_tasks().size());
+}
+
+/// What a program supplies.
+struct Spec {
+  std::string program;       ///< e.g. "panda_push"
+  std::string environment;   ///< config.json's "environment", e.g. "PandaPush"
+  std::string default_out;   ///< e.g. "results/panda_push"
+  Task task = Task::reach;
+  std::string default_backend;
+  std::vector<std::string> backends;  ///< the names this build accepts
+  std::string usage;         ///< the environment flags' usage line
+};
+
+/// `--baselines [--seed S]`: the random, zero-action and scripted policies on the seed's eval tasks
+/// (with N of the reference preset), one JSON line.
+template <class Tasks>
+int print_baselines(const Spec& spec, const std::string& backend, std::uint64_t seed,
+                    const typename Tasks::Config& config) {
+  using Env = typename Tasks::Environment;
+  using TrainerConfig = typename sb::MetaTrainer<Tasks>::Config;
+  sb::Rng task_rng(seed);
+  const Tasks tasks(config, task_rng);
+  sb::Rng rng(seed + 2);
+  const sb::Index n = reference_preset<TrainerConfig>(spec.task).wrapper.episodes_per_task;
+  const double random = baseline_success(tasks, n, rng, [](const Env&, Eigen::VectorXd& a, sb::Rng& r) {
+    for (sb::Index d = 0; d < a.size(); ++d) a(d) = sb::uniform(r, -1.0, 1.0);
+  });
+  const double idle = baseline_success(tasks, n, rng, [](const Env&, Eigen::VectorXd& a, sb::Rng&) { a.setZero(); });
+  const double scripted = baseline_success(tasks, n, rng, [](const Env& e, Eigen::VectorXd& a, sb::Rng&) {
+    a = scripted_action(e);
+  });
+  std::printf("{\"seed\": %llu, \"backend\": \"%s\", \"eval_tasks\": %zu, \"episodes_per_task\": %ld, \"random\": %.4f, "
+              "\"zero_action\": %.4f, \"scripted\": %.4f}\n",
+              static_cast<unsigned long long>(seed), backend.c_str(), tasks.eval_tasks().size(), long(n), random, idle,
+              scripted);
+  return 0;
+}
+
+/// The backend a run uses: --backend, else the --config file's or the --resume / --eval-only
+/// checkpoint's tasks.backend, else `fallback`. Unreadable sources give `fallback` (the driver then
+/// reports them properly).
+inline std::string backend_from_args(int argc, char** argv, const std::string& fallback) {
+  std::string config_file, checkpoint;
+  for (int i = 1; i + 1 < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--backend") return argv[i + 1];
+    if (flag == "--config") config_file = argv[i + 1];
+    if (flag == "--resume") checkpoint = example::checkpoint_path(argv[i + 1]).string();
+    if (flag == "--eval-only") checkpoint = example::resolve_checkpoint(argv[i + 1]).string();
+  }
+  try {
+    Json doc;
+    if (!config_file.empty()) {
+      std::ifstream in(config_file);
+      if (!in) return fallback;
+      doc = Json::parse(in);
+    } else if (!checkpoint.empty()) {
+      const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint), checkpoint);
+      if (!sections.count("config")) return fallback;
+      doc = Json::parse(sections.at("config"));
+    } else {
+      return fallback;
+    }
+    if (doc.is_object() && doc.contains("tasks") && doc["tasks"].is_object() && doc["tasks"].contains("backend") &&
+        doc["tasks"]["backend"].is_string())
+      return doc["tasks"]["backend"].get<std::string>();
+  } catch (const std::exception&) {
+  }
+  return fallback;
+}
+
+inline std::string backend_error(const Spec& spec, const std::string& where, const std::string& name) {
+  std::string names;
+  for (const auto& b : spec.backends) names += (names.empty() ? "" : ", ") + b;
+  std::string why = "this build has: " + names;
+  if (name == "bullet") why += " (configure with -DSIMBELIEF_WITH_BULLET=ON for bullet)";
+  if (name == "mujoco") why += " (the MuJoCo Panda backend is not built yet)";
+  return where + " '" + name + "': " + why;
+}
+
+/// Runs the Example driver with the task type of `backend`.
+template <class Tasks>
+int run(int argc, char** argv, const Spec& spec, const std::string& backend) {
+  using Env = PandaEnv<Tasks>;
+  using TrainerConfig = typename sb::MetaTrainer<Tasks>::Config;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--baselines") == 0) {
+      std::uint64_t seed = 1;
+      for (int j = 1; j + 1 < argc; ++j) {
+        if (std::strcmp(argv[j], "--seed") == 0) seed = std::strtoull(argv[j + 1], nullptr, 10);
+      }
+      typename Tasks::Config config{};
+      if constexpr (requires { config.env.z_remap; }) {
+        for (int j = 1; j + 1 < argc; ++j) {
+          if (std::strcmp(argv[j], "--z-remap") == 0) config.env.z_remap = std::strcmp(argv[j + 1], "off") != 0;
+        }
+      }
+      return print_baselines<Tasks>(spec, backend, seed, config);
+    }
+  }
+  example::Example<Tasks, Env> ex;
+  ex.program = spec.program;
+  ex.environment = spec.environment;
+  ex.default_out = spec.default_out;
+  const Task task = spec.task;
+  ex.presets = {{"fast", [task] { return fast_preset<TrainerConfig>(task); }},
+                {"reference", [task] { return reference_preset<TrainerConfig>(task); }}};
+  ex.default_eval_every = [](const std::string&) { return 10L; };  // log_interval 10
+  ex.env.backend = backend;
+  ex.env_flags = {"--backend", "--obs-position-scale"};
+  if constexpr (requires(typename Tasks::Config c) { c.env.z_remap; }) ex.env_flags.push_back("--z-remap");
+  ex.env_usage = spec.usage;
+  ex.apply_env_flag = [spec, backend](const std::string& flag, const std::vector<std::string>& values, Env& env) {
+    for (const auto& v : values) {
+      if (flag == "--obs-position-scale") {
+        env.tasks.env.obs_position_scale = example::parse_positive(flag, v);
+      } else if (flag == "--z-remap") {
+        if (v != "on" && v != "off") throw std::invalid_argument("invalid --z-remap '" + v + "' (on or off)");
+        if constexpr (requires { env.tasks.env.z_remap; }) env.tasks.env.z_remap = v == "on";
+      } else {
+        if (v != backend) throw std::invalid_argument(backend_error(spec, "invalid " + flag, v));
+        env.backend = v;
+      }
+    }
+  };
+  ex.make_tasks = [spec, backend](const Env& env, sb::Rng& rng) {
+    if (env.backend != backend) throw sb::ConfigError(backend_error(spec, "tasks.backend", env.backend));
+    return Tasks(env.tasks, rng);
+  };
+  ex.make_ood = [](const Env&, const Tasks&) { return typename example::Example<Tasks, Env>::OodSets{}; };
+  if constexpr (!std::same_as<typename Tasks::Task, Eigen::Vector3d>) {
+    // the dumps' task parameters: goal, then the cube's start
+    ex.task_parameters = [](const typename Tasks::Task& t) {
+      return std::vector<double>{t.goal.x(), t.goal.y(), t.goal.z(), t.object_start.x(), t.object_start.y(),
+                                 t.object_start.z()};
+    };
+  }
+  return example::main(argc, argv, ex);
+}
+
+}  // namespace panda_example
