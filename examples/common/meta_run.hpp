@@ -539,31 +539,44 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
                                                                            {"trainer", state.str()},
                                                                            {"results", log.str()}}));
   };
-  // One JSON line of training statistics per iteration (the last update of each kind).
+  // One JSON line of training statistics per iteration, i.e. per block of updates: each loss and
+  // gradient norm is the mean over the block's updates, *_max the largest gradient norm in it.
   auto append_metrics = [&](const sb::IterationStats& st) {
     Json m = Json::object();
     auto num = [&](const char* key, double v) { m[key] = std::isfinite(v) ? Json(v) : Json(nullptr); };
     m["iteration"] = st.iteration;
     m["env_steps"] = st.env_steps;
-    num("q_loss", st.sac.q_loss);
-    num("policy_loss", st.sac.policy_loss);
-    num("alpha", st.sac.alpha);
-    num("q_mean", st.sac.q_mean);
-    num("log_prob_mean", st.sac.log_prob_mean);
-    num("critic_grad_norm", st.sac.critic_grad_norm);
-    num("policy_grad_norm", st.sac.policy_grad_norm);
-    num("transition_loss", st.latent.transition);
-    num("reward_loss", st.latent.reward);
-    num("inverse_loss", st.latent.inverse);
-    num("dynamics_loss", st.latent.dynamics);
-    num("bisim_loss", st.latent.bisim);
-    num("latent_kl", st.latent.kl);
-    num("offset_loss", st.latent.offset);
-    num("latent_grad_norm", st.latent.latent_grad_norm);
-    num("state_encoder_grad_norm", st.latent.state_encoder_grad_norm);
-    num("elbo_reconstruction", st.elbo.reconstruction);
-    num("elbo_kl", st.elbo.kl);
-    num("elbo", st.elbo.total);
+    m["rl_updates"] = st.rl_updates;
+    m["vae_updates"] = st.vae_updates;
+    num("seconds_collection", st.collection_seconds);
+    num("seconds_rl_updates", st.rl_seconds);
+    num("seconds_vae_updates", st.vae_seconds);
+    const auto& sac = st.sac_mean;
+    const auto& lat = st.latent_mean;
+    num("q_loss", sac.q_loss);
+    num("policy_loss", sac.policy_loss);
+    num("alpha", sac.alpha);
+    num("alpha_loss", sac.alpha_loss);
+    num("q_mean", sac.q_mean);
+    num("log_prob_mean", sac.log_prob_mean);
+    num("critic_grad_norm", sac.critic_grad_norm);
+    num("critic_grad_norm_max", st.critic_grad_norm_max);
+    num("policy_grad_norm", sac.policy_grad_norm);
+    num("policy_grad_norm_max", st.policy_grad_norm_max);
+    num("transition_loss", lat.transition);
+    num("reward_loss", lat.reward);
+    num("inverse_loss", lat.inverse);
+    num("dynamics_loss", lat.dynamics);
+    num("bisim_loss", lat.bisim);
+    num("latent_kl", lat.kl);
+    num("offset_loss", lat.offset);
+    num("latent_grad_norm", lat.latent_grad_norm);
+    num("latent_grad_norm_max", st.latent_grad_norm_max);
+    num("state_encoder_grad_norm", lat.state_encoder_grad_norm);
+    num("state_encoder_grad_norm_max", st.state_encoder_grad_norm_max);
+    num("elbo_reconstruction", st.elbo_mean.reconstruction);
+    num("elbo_kl", st.elbo_mean.kl);
+    num("elbo", st.elbo_mean.total);
     m["finite"] = st.finite;
     metrics += m.dump() + "\n";
   };

@@ -26,6 +26,26 @@ args=(--preset fast --seed 5 --iterations 2 --eval-every 1 --rl-updates 20 --vae
 
 "$bin" "${args[@]}" --out "$dir/a" > "$dir/a.log"
 "$bin" --config "$dir/a/config.json" --out "$dir/b" > "$dir/b.log"
+# metrics.jsonl: one line per iteration (block of updates) with every loss, gradient norm, and the
+# finiteness flag; *_max is at least the block mean. Not a terminal: plain lines, no live line.
+check "metrics.jsonl: one block per iteration with every statistic" 'python3 - "$dir/a/metrics.jsonl" <<"PY"
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+keys = ["q_loss", "policy_loss", "alpha", "q_mean", "log_prob_mean", "critic_grad_norm", "policy_grad_norm",
+        "transition_loss", "reward_loss", "inverse_loss", "dynamics_loss", "bisim_loss", "latent_kl",
+        "latent_grad_norm", "state_encoder_grad_norm", "elbo_reconstruction", "elbo_kl", "elbo"]
+ok = [l["iteration"] for l in lines] == [1, 2] and all(
+    l["finite"] is True and l["rl_updates"] == 20 and l["vae_updates"] == 2
+    and all(isinstance(l[k], float) for k in keys)
+    and all(l[k + "_max"] >= l[k] for k in ["critic_grad_norm", "policy_grad_norm", "latent_grad_norm"])
+    for l in lines)
+sys.exit(not ok)
+PY'
+check "not a terminal: no live progress line" '! grep -q $'"'"'\r'"'"' "$dir/a.log" && grep -q "iter" "$dir/a.log"'
+if command -v script > /dev/null; then
+  script -qec "$bin --preset fast --seed 5 --iterations 2 --eval-every 2 --rl-updates 5 --vae-updates 1 --threads 1 --out $dir/tty" /dev/null > "$dir/tty.log"
+  check "on a terminal: a live line with speed and ETA" 'grep -q "steps/s | ETA" "$dir/tty.log"'
+fi
 check "replay: same eval.csv" 'diff <(strip_wall "$dir/a/eval.csv") <(strip_wall "$dir/b/eval.csv") > /dev/null'
 check "replay: same training state" '[ "$("$bin" --checkpoint-digest "$dir/a")" = "$("$bin" --checkpoint-digest "$dir/b")" ]'
 check "replay: same config.json" 'cmp -s "$dir/a/config.json" "$dir/b/config.json"'

@@ -235,3 +235,54 @@ TEST_CASE("MetaTrainer: a checkpoint resumes bit-identically; corrupt checkpoint
                        "checkpoint memory: format version 9 is not supported (this build reads version 1)",
                        sb::SerializationError);
 }
+
+TEST_CASE("MetaTrainer: evaluate with an episode count and a per-step observer") {
+  sb::Rng rng(11);
+  Trainer trainer(small_tasks(rng), tiny_config(), rng);
+  trainer.step(rng);
+  const auto tasks = trainer.task_list(trainer.tasks(), trainer.tasks().eval_tasks());
+  const sb::Index H = 60, K = trainer.learner().latent_dim(), d_o = 3;
+  // The plain overload and the observer overload with N episodes make the same draws and results.
+  sb::Rng a(5), b(5), c(5);
+  const auto plain = trainer.evaluate(tasks, a);
+  std::vector<sb::EvaluationStep<float>> steps;
+  std::vector<Eigen::VectorXd> observations, next_observations;
+  std::vector<Eigen::MatrixXf> mu_r, mu_mix;
+  double reward_sum = 0;
+  const auto observed = trainer.evaluate(tasks, b, 2, [&](const sb::EvaluationStep<float>& s) {
+    steps.push_back(s);
+    observations.push_back(*s.observation);
+    next_observations.push_back(*s.next_observation);
+    mu_r.push_back(*s.mu_r);
+    mu_mix.push_back(s.mu_mix);
+    reward_sum += s.result->reward;
+    CHECK(s.action->size() == 2);
+    CHECK(s.logvar_l->rows() == K);
+  });
+  CHECK(a() == b());
+  CHECK(plain.success == observed.success);
+  CHECK(plain.return_mean == observed.return_mean);
+  CHECK(plain.episode_returns == observed.episode_returns);
+  REQUIRE(steps.size() == tasks.size() * 2 * H);
+  CHECK(reward_sum / double(tasks.size()) == doctest::Approx(observed.return_mean));
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const sb::Index within = sb::Index(i % (2 * H));
+    CHECK(steps[i].task == sb::Index(i / (2 * H)));
+    CHECK(steps[i].episode == within / H);
+    CHECK(steps[i].step == within % H);
+    CHECK(observations[i].size() == d_o);
+    CHECK(mu_r[i].rows() == K);
+    CHECK(mu_mix[i].rows() == K);
+    // Within an episode the next observation is the one acted on at the next step (B6 aside).
+    if (within % H != H - 1) CHECK(next_observations[i].head(2) == observations[i + 1].head(2));
+  }
+  // Step 0 of each meta-episode holds the prior b_r, the same for every task.
+  CHECK(mu_r[0] == mu_r[std::size_t(2 * H)]);
+  // With 3 episodes the first 2 are the 2-episode evaluation (one start-state draw per meta-episode).
+  const auto three = trainer.evaluate(tasks, c, 3, [](const auto&) {});
+  REQUIRE(three.episode_returns.size() == 3);
+  CHECK(three.episode_returns[0] == observed.episode_returns[0]);
+  CHECK(three.episode_returns[1] == observed.episode_returns[1]);
+  sb::Rng d(5);
+  CHECK_THROWS_AS(trainer.evaluate(tasks, d, 0, [](const auto&) {}), sb::ConfigError);
+}

@@ -14,7 +14,9 @@
 #include <simbelief/rl/task_replay.hpp>
 #include <simbelief/rl/twin_critic.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -60,8 +62,38 @@ struct IterationStats {
   SACStats sac{};                 ///< last RL update
   LatentStats latent{};           ///< last RL update
   ElboStats elbo{};               ///< last VAE update
+  // The block of updates as a whole: means over this iteration's RL (VAE) updates, and the largest
+  // gradient norms (before clipping) any of them saw. Non-finite updates make these non-finite too.
+  SACStats sac_mean{};            ///< mean over the iteration's RL updates
+  LatentStats latent_mean{};      ///< mean over the iteration's RL updates
+  ElboStats elbo_mean{};          ///< mean over the iteration's VAE updates
+  double critic_grad_norm_max = 0, policy_grad_norm_max = 0;           ///< max over RL updates
+  double latent_grad_norm_max = 0, state_encoder_grad_norm_max = 0;    ///< max over RL updates
+  Index rl_updates = 0, vae_updates = 0;  ///< updates this iteration made
   bool finite = true;             ///< every update of the iteration reported finite values
 };
+
+namespace detail {
+/// Running sums behind IterationStats' block means (sum += x, then scale by 1/n).
+inline void accumulate_stats(SACStats& sum, const SACStats& x, double w) {
+  sum.q_loss += w * x.q_loss, sum.policy_loss += w * x.policy_loss, sum.alpha += w * x.alpha;
+  sum.alpha_loss += w * x.alpha_loss, sum.q_mean += w * x.q_mean, sum.log_prob_mean += w * x.log_prob_mean;
+  sum.critic_grad_norm += w * x.critic_grad_norm, sum.policy_grad_norm += w * x.policy_grad_norm;
+  sum.finite = sum.finite && x.finite;
+}
+inline void accumulate_stats(LatentStats& sum, const LatentStats& x, double w) {
+  sum.transition += w * x.transition, sum.reward += w * x.reward, sum.inverse += w * x.inverse;
+  sum.dynamics += w * x.dynamics, sum.bisim += w * x.bisim, sum.kl += w * x.kl, sum.offset += w * x.offset;
+  sum.latent_grad_norm += w * x.latent_grad_norm, sum.state_encoder_grad_norm += w * x.state_encoder_grad_norm;
+  sum.finite = sum.finite && x.finite;
+}
+inline void accumulate_stats(ElboStats& sum, const ElboStats& x, double w) {
+  sum.reconstruction += w * x.reconstruction, sum.kl += w * x.kl, sum.total += w * x.total;
+  sum.finite = sum.finite && x.finite;
+}
+/// max that lets a NaN through (std::max would drop it when it is the second argument).
+inline double max_keeping_nan(double a, double b) { return (b > a || std::isnan(b)) && !std::isnan(a) ? b : a; }
+}  // namespace detail
 
 /// The SimBelief training loop as a component: the user calls step(rng) until it returns true.
 /// Reference quirks are reproduced by default, each with a named fix (spec §8): B4 (hidden reset
@@ -135,7 +167,9 @@ class MetaTrainer {
         vae_buffers_.sample(update_tasks_, config_.vae_sequences_per_task, vae_rng, sequences_);
         stats.elbo = learner_.vae_update(sequences_, vae_rng);
         vae_finite_ = vae_finite_ && stats.elbo.finite;
+        detail::accumulate_stats(stats.elbo_mean, stats.elbo, 1.0 / double(config_.vae_updates_per_iteration));
       }
+      stats.vae_updates = config_.vae_updates_per_iteration;
       vae_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - v0).count();
     };
     // RL updates only read stored beliefs and never touch the encoder, so the VAE updates may run
@@ -143,7 +177,18 @@ class MetaTrainer {
     std::thread vae_thread;
     if (config_.threads > 1) vae_thread = std::thread(vae_work);
     const auto r0 = std::chrono::steady_clock::now();
-    for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) rl_update(rng, stats);
+    for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) {
+      rl_update(rng, stats);
+      const double w = 1.0 / double(config_.rl_updates_per_iteration);
+      detail::accumulate_stats(stats.sac_mean, stats.sac, w);
+      detail::accumulate_stats(stats.latent_mean, stats.latent, w);
+      stats.critic_grad_norm_max = detail::max_keeping_nan(stats.critic_grad_norm_max, stats.sac.critic_grad_norm);
+      stats.policy_grad_norm_max = detail::max_keeping_nan(stats.policy_grad_norm_max, stats.sac.policy_grad_norm);
+      stats.latent_grad_norm_max = detail::max_keeping_nan(stats.latent_grad_norm_max, stats.latent.latent_grad_norm);
+      stats.state_encoder_grad_norm_max =
+          detail::max_keeping_nan(stats.state_encoder_grad_norm_max, stats.latent.state_encoder_grad_norm);
+    }
+    stats.rl_updates = config_.rl_updates_per_iteration;
     stats.rl_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
     if (config_.threads > 1) vae_thread.join();
     else vae_work();
