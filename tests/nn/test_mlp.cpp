@@ -216,6 +216,56 @@ TEST_CASE("MLP: products cut over two lanes give the same bits as one thread, wi
   CHECK(allocations.count() == 0);
 }
 
+TEST_CASE("MLP: a batch large enough to be cut gives what its uncut column chunks give") {
+  // Regression: the row-cut weight gradient once applied relu/elu derivatives to a row block as if
+  // it were contiguous, corrupting every gradient at batches >= 512 with hidden widths >= 64.
+  for (const auto act : {sb::Activation::relu, sb::Activation::elu, sb::Activation::tanh}) {
+    CAPTURE(sb::activation_name(act));
+    sb::Rng rng(12);
+    sb::MLP net(23, 3, {.hidden = {128, 64}, .hidden_activation = act}, rng);
+    const sb::Index batch = 1024, chunk = 256;  // 1024 is cut (columns and gradient rows), 256 is not
+    sb::Matrix<float> x(23, batch), dy(3, batch);
+    sb::fill_standard_normal(x, rng);
+    sb::fill_standard_normal(dy, rng);
+    net.zero_grad();
+    const sb::Matrix<float> y = net.forward(x);
+    const sb::Matrix<float> dx = net.backward(dy);
+    const sb::Vector<float> g = net.gradients();
+    sb::Matrix<float> y_chunks(3, batch), dx_chunks(23, batch);
+    sb::Vector<float> g_chunks = sb::Vector<float>::Zero(g.size());
+    for (sb::Index c = 0; c < batch; c += chunk) {
+      net.zero_grad();
+      const sb::Matrix<float> xc = x.middleCols(c, chunk), dyc = dy.middleCols(c, chunk);
+      y_chunks.middleCols(c, chunk) = net.forward(xc);
+      dx_chunks.middleCols(c, chunk) = net.backward(dyc);
+      g_chunks += net.gradients();
+    }
+    CHECK(y == y_chunks);
+    CHECK(dx == dx_chunks);
+    // The weight gradients sum the batch in another grouping: equal up to float rounding.
+    CHECK((g - g_chunks).cwiseAbs().maxCoeff() <= 1e-5f * (1.0f + g.cwiseAbs().maxCoeff()));
+  }
+}
+
+TEST_CASE("multiply_activation_derivative on a row block matches the whole matrix's rows") {
+  sb::Rng rng(13);
+  sb::Matrix<float> y(70, 9), d(70, 9);
+  sb::fill_standard_normal(y, rng);
+  sb::fill_standard_normal(d, rng);
+  for (const auto act : {sb::Activation::relu, sb::Activation::elu, sb::Activation::tanh, sb::Activation::sigmoid}) {
+    CAPTURE(sb::activation_name(act));
+    sb::Matrix<float> whole = d, part = d;
+    Eigen::ArrayWrapper<sb::Matrix<float>> w(whole);
+    sb::multiply_activation_derivative(act, w, y.array());
+    auto rows = part.middleRows(20, 33);
+    Eigen::ArrayWrapper<decltype(rows)> p(rows);
+    sb::multiply_activation_derivative(act, p, y.middleRows(20, 33).array());
+    CHECK(part.middleRows(20, 33) == whole.middleRows(20, 33));
+    CHECK(part.topRows(20) == d.topRows(20));        // rows outside the block untouched
+    CHECK(part.bottomRows(17) == d.bottomRows(17));
+  }
+}
+
 TEST_CASE("WorkerLane: runs, takes back unstarted jobs, and reports what a job throws") {
   sb::detail::WorkerLane lane;
   int value = 0;
