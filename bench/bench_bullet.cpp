@@ -27,18 +27,19 @@ Eigen::VectorXd scripted(const sb::BulletPandaPickAndPlace& e) {
 }
 
 template <class Tasks>
-typename Tasks::Config tasks_config(const benchmark::State& state) {
+typename Tasks::Config tasks_config(const benchmark::State& state, bool z_remap) {
   typename Tasks::Config c{};
   if constexpr (requires { c.backend.solver_iterations; }) c.backend.solver_iterations = state.range(0);
-  if constexpr (requires { c.env.z_remap; }) c.env.z_remap = false;  // the scripted pusher's setting
+  if constexpr (requires { c.env.z_remap; }) c.env.z_remap = z_remap;
   return c;
 }
 
-// Env steps with the scripted (or random) policy, cycling through the task set.
-template <class Tasks, bool Random>
+// Env steps with the scripted (or random) policy, cycling through the task set. Push runs with the
+// plain z action (the scripted pusher's setting) unless ZRemap (the reference's default).
+template <class Tasks, bool Random, bool ZRemap = false>
 void env_steps(benchmark::State& state) {
   sb::Rng rng(1);
-  const Tasks tasks(tasks_config<Tasks>(state), rng);
+  const Tasks tasks(tasks_config<Tasks>(state, ZRemap), rng);
   auto env = tasks.make_environment();
   sb::Index task = 0;
   env.set_task(tasks.task(task));
@@ -77,6 +78,7 @@ void BM_BulletReset(benchmark::State& state) {
 BENCHMARK(env_steps<sb::KinematicPandaReachTasks, false>)->Name("BM_KinematicReach_Scripted")->Arg(0);
 BENCHMARK(env_steps<sb::BulletPandaReachTasks, false>)->Name("BM_BulletReach_Scripted")->Arg(50)->Arg(20)->Arg(10);
 BENCHMARK(env_steps<sb::BulletPandaPushTasks, false>)->Name("BM_BulletPush_Scripted")->Arg(50)->Arg(20)->Arg(10);
+BENCHMARK(env_steps<sb::BulletPandaPushTasks, false, true>)->Name("BM_BulletPush_ScriptedZRemap")->Arg(50);
 BENCHMARK(env_steps<sb::BulletPandaPickAndPlaceTasks, false>)->Name("BM_BulletPickAndPlace_Scripted")->Arg(50)->Arg(20)->Arg(10);
 BENCHMARK(env_steps<sb::BulletPandaReachTasks, true>)->Name("BM_BulletReach_Random")->Arg(50);
 BENCHMARK(env_steps<sb::BulletPandaPushTasks, true>)->Name("BM_BulletPush_Random")->Arg(50);
