@@ -57,16 +57,19 @@ Trainer::Config reference_preset() {
 // docs/results.md with its reason.
 Trainer::Config fast_preset() {
   Trainer::Config c = reference_preset();
-  c.iterations = 50;
+  c.iterations = 75;
   c.initial_rollouts = 1;
   c.rollouts_per_task = 2;
   c.rl_updates_per_iteration = 200;
   c.meta_batch = 8;
-  c.batch_per_task = 128;
+  c.batch_per_task = 128;  // 1,024 rows: pilots at 512 rows saturated the policy within 5-10 iterations
   c.vae_updates_per_iteration = 5;
   c.vae_sequences_per_task = 1;
   c.vae_buffer_capacity = 20000;
   c.policy_buffer_capacity = 100000;
+  // The reference's global-norm bisimulation loss spiked to 1e2-1e4 and drove the divergence of
+  // the first fast run; the per-pair (DBC) form stays at ~0.5 (docs/results.md).
+  c.learner.bisim_form = sb::BisimLossForm::per_pair;
   return c;
 }
 
@@ -75,6 +78,10 @@ struct CheetahEnv {
   sb::CheetahVelSparseTasksConfig tasks{};
   std::vector<double> ood_velocity_ranges;  // pairs lo, hi of the out-of-distribution task sets
 };
+
+// The environment part of the fast preset: the torso's absolute x is not observed (it grows with
+// the distance run; the reference observes it).
+void fast_env(CheetahEnv& env) { env.tasks.env.observe_x_position = false; }
 template <class V, class C>
   requires std::same_as<std::remove_const_t<C>, CheetahEnv>
 void describe(V& v, C& c) {
@@ -91,6 +98,8 @@ void describe(V& v, C& c) {
   v("reset_qpos_noise", c.tasks.env.reset_qpos_noise);
   v("reset_qvel_noise", c.tasks.env.reset_qvel_noise);
   v("model_path", c.tasks.env.model_path);
+  v("obs_velocity_scale", c.tasks.env.obs_velocity_scale);
+  v("observe_x_position", c.tasks.env.observe_x_position);
   v("ood_velocity_ranges", c.ood_velocity_ranges);
 }
 
@@ -113,6 +122,14 @@ std::vector<char*> join_range_flags(int argc, char** argv, std::vector<std::stri
   return out;
 }
 
+// The --preset flag's value ("fast", the first preset, when absent).
+std::string preset_named(int argc, char** argv) {
+  std::string name = "fast";
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::strcmp(argv[i], "--preset") == 0) name = argv[i + 1];
+  return name;
+}
+
 double parse_number(const std::string& text, const std::string& what) {
   std::size_t used = 0;
   double x = 0;
@@ -133,6 +150,9 @@ int main(int argc, char** argv) {
   ex.environment = "CheetahVelSparse";
   ex.default_out = "results/cheetah_vel_sparse";
   ex.presets = {{"fast", fast_preset}, {"reference", reference_preset}};
+  // The environment defaults follow the preset (the driver's presets hold the trainer part only);
+  // a --config file's "tasks" section still overrides them.
+  if (preset_named(argc, argv) != "reference") fast_env(ex.env);
   ex.default_eval_every = [](const std::string&) { return 5L; };
   ex.env_flags = {"--velocity-range"};
   ex.env_usage = "[--velocity-range LO HI]...   (an OOD task set with target velocities in [LO, HI); repeatable)";

@@ -96,6 +96,7 @@ void describe(V& v, C& c) {
   v("healthy_height_high", c.tasks.env.healthy_height_high);
   v("healthy_angle", c.tasks.env.healthy_angle);
   v("model_path", c.tasks.env.model_path);
+  v("obs_velocity_scale", c.tasks.env.obs_velocity_scale);
 }
 }  // namespace
 

@@ -27,7 +27,7 @@ namespace simbelief {
 struct EvaluationResult {
   double success = 0;                   ///< fraction of tasks whose goal held after any step
   double return_mean = 0;               ///< mean meta-episode return (sum over the N episodes)
-  std::vector<double> episode_returns;  ///< mean return of episode k = 0..N-1
+  std::vector<double> episode_returns;  ///< mean return of episode k = 0..N-1 (the last one also holds any extra episodes of inner envs that end early)
   Index tasks = 0;
 };
 
@@ -235,7 +235,9 @@ class MetaTrainer {
       info.task = Index(i);
       run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r, const Eigen::VectorXd& obs,
                                                      const Eigen::VectorXd& action) {
-        result.episode_returns[std::size_t(episode)] += r.reward;
+        // An inner env that ends early (e.g. the walker's fall) starts extra episodes within the
+        // T = N * H steps; their returns go to the last slot.
+        result.episode_returns[std::min(std::size_t(episode), result.episode_returns.size() - 1)] += r.reward;
         total += r.reward;
         success = success || r.success;
         info.episode = episode;

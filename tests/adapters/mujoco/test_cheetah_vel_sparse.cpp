@@ -168,6 +168,32 @@ TEST_CASE("CheetahVelSparse: observation layout, reset noise and the done flag")
   CHECK(env.steps() == 0);
 }
 
+TEST_CASE("CheetahVelSparse: obs_velocity_scale and observe_x_position rescale the observation only") {
+  sb::CheetahVelSparse ref;
+  sb::CheetahVelSparse scaled({.obs_velocity_scale = 0.1, .observe_x_position = false});
+  sb::Rng ra(5), rb(5);
+  ref.reset(ra);
+  scaled.reset(rb);
+  double moved = 0;
+  for (int s = 1; s <= 60; ++s) {
+    const Eigen::VectorXd a = random_action(ra);
+    random_action(rb);
+    const sb::StepResult r1 = ref.step(a), r2 = scaled.step(a);
+    CHECK(r1.reward == r2.reward);  // the dynamics and the reward use the true state
+    const Eigen::VectorXd& o1 = ref.observation();
+    const Eigen::VectorXd& o2 = scaled.observation();
+    for (int i = 0; i < 8; ++i) CHECK(o2[i] == o1[i]);
+    for (int i = 8; i < 17; ++i) CHECK(o2[i] == 0.1 * o1[i]);
+    CHECK(o2[17] == 0.0);
+    CHECK(o2[18] == o1[18]);
+    CHECK(o2[19] == o1[19]);
+    moved = std::max(moved, std::abs(o1[17]));
+  }
+  CHECK(moved > 0.01);  // the reference's entry 17 is the absolute x, which the option hides
+  CHECK(contains(config_error_message([] { sb::CheetahVelSparse({.obs_velocity_scale = 0}); }),
+                 "obs_velocity_scale must be > 0 and finite, got 0"));
+}
+
 TEST_CASE("CheetahVelSparse: 200 random steps stay finite; equal seeds give identical trajectories") {
   sb::CheetahVelSparse a, b;
   a.set_task(2.5);

@@ -5,6 +5,8 @@
 #include <simbelief/adapters/mujoco/mujoco.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
+#include <algorithm>
+
 namespace sb = simbelief;
 
 namespace {
@@ -65,4 +67,25 @@ TEST_CASE("MetaTrainer runs on CheetahVelSparseTasks unchanged") {
 TEST_CASE("MetaTrainer runs on WalkerRandParamsTasks unchanged") {
   sb::Rng rng(73);
   run_tiny(sb::WalkerRandParamsTasks({.num_tasks = 5, .num_train = 3, .num_eval = 2}, rng), 18);
+}
+
+TEST_CASE("MetaTrainer evaluates inner envs that end early (the walker's fall): extra episodes go to the last slot") {
+  sb::Rng rng(73);
+  sb::WalkerRandParamsTasksConfig config{.num_tasks = 5, .num_train = 3, .num_eval = 2};
+  config.env.terminate_when_fallen = true;
+  const sb::WalkerRandParamsTasks tasks(config, rng);
+  using Trainer = sb::MetaTrainer<sb::WalkerRandParamsTasks>;
+  Trainer trainer(tasks, tiny_config<Trainer::Config>(), rng);
+  CHECK(trainer.step(rng));
+  CHECK(trainer.last_stats().finite);
+  // The untrained policy falls well within H = 200 steps, so each meta-episode of T = 400 steps
+  // holds more than N = 2 inner episodes.
+  sb::Index last_episode = 0;
+  const auto eval = trainer.evaluate(trainer.task_list(tasks, tasks.eval_tasks()), rng, 2,
+                                     [&](const auto& step) { last_episode = std::max(last_episode, step.episode); });
+  CHECK(last_episode > 1);
+  REQUIRE(eval.episode_returns.size() == 2);
+  CHECK(std::isfinite(eval.return_mean));
+  CHECK(eval.return_mean != 0.0);
+  CHECK(eval.episode_returns[0] + eval.episode_returns[1] == doctest::Approx(eval.return_mean).epsilon(1e-9));
 }

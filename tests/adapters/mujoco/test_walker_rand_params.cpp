@@ -127,6 +127,26 @@ TEST_CASE("WalkerRandParams: step velocity, reward and observation layout (clipp
   CHECK(env.observation()[0] == d->qpos[1]);
 }
 
+TEST_CASE("WalkerRandParams: obs_velocity_scale scales the clipped qvel only") {
+  sb::WalkerRandParams ref;
+  sb::WalkerRandParams scaled({.obs_velocity_scale = 0.1});
+  sb::Rng ra(4), rb(4);
+  ref.reset(ra);
+  scaled.reset(rb);
+  for (int s = 0; s < 40; ++s) {
+    const Eigen::VectorXd a = random_action(ra);
+    random_action(rb);
+    CHECK(ref.step(a).reward == scaled.step(a).reward);
+    for (int i = 0; i < 8; ++i) CHECK(scaled.observation()[i] == ref.observation()[i]);
+    for (int i = 8; i < 17; ++i) CHECK(scaled.observation()[i] == 0.1 * ref.observation()[i]);
+  }
+  scaled.sim().data()->qvel[0] = 25.0;
+  scaled.refresh_observation();
+  CHECK(scaled.observation()[8] == doctest::Approx(1.0).epsilon(1e-15));  // clipped to 10, then scaled
+  CHECK(contains(config_error_message([] { sb::WalkerRandParams({.obs_velocity_scale = -1}); }),
+                 "obs_velocity_scale must be > 0 and finite, got -1"));
+}
+
 TEST_CASE("WalkerRandParams: no falling termination by default; optional termination on a fall") {
   sb::Rng rng(8);
   sb::WalkerRandParams env;

@@ -13,6 +13,9 @@
 /// `get_body_com("torso")` returns (the frame origin, not the centre of mass), read as MuJoCo leaves
 /// it after the last `mj_step`, i.e. from the kinematics at the start of that step, like gym. At reset
 /// it equals (qpos[0], 0, 0.7 + qpos[1]); it leaks the absolute x position, as in the reference.
+/// Two options, off by default (not in the reference), change what is reported: `obs_velocity_scale`
+/// multiplies the qvel block, `observe_x_position = false` reports the torso x as 0 (the layout and
+/// the size stay the same; the reward still uses the true x).
 ///
 /// Reset (gym's HalfCheetah): `mj_resetData`, qpos = qpos0 + U(-0.1, 0.1) (9 draws), then
 /// qvel = 0.1 * N(0, 1) (9 Box-Muller normals), then `mj_forward`.
@@ -46,6 +49,9 @@ struct CheetahVelSparseConfig {
   double reset_qpos_noise = 0.1;  ///< qpos = qpos0 + U(-noise, noise)
   double reset_qvel_noise = 0.1;  ///< qvel = noise * N(0, 1)
   std::string model_path{};       ///< empty: the embedded MJCF; else an MJCF file with nq = nv = 9, nu = 6
+  /// Observation scaling (not in the reference; the defaults keep its raw observation):
+  double obs_velocity_scale = 1.0;  ///< the 9 qvel entries are reported times this (> 0; 1 = the reference)
+  bool observe_x_position = true;   ///< false: the torso-x entry (index 17, the absolute x) is reported as 0
 };
 
 /// The half-cheetah running at a target velocity with the sparse band reward. Copies are deep.
@@ -172,6 +178,8 @@ class CheetahVelSparse {
                     "must be >= 0 and finite", c.reset_qpos_noise);
     detail::require(std::isfinite(c.reset_qvel_noise) && c.reset_qvel_noise >= 0, where, "reset_qvel_noise",
                     "must be >= 0 and finite", c.reset_qvel_noise);
+    detail::require(std::isfinite(c.obs_velocity_scale) && c.obs_velocity_scale > 0, where, "obs_velocity_scale",
+                    "must be > 0 and finite", c.obs_velocity_scale);
     return c;
   }
 
@@ -179,8 +187,9 @@ class CheetahVelSparse {
     const mjData* d = sim_.data();
     double* o = obs_.data();
     for (int i = 1; i < 9; ++i) *o++ = d->qpos[i];
-    for (int i = 0; i < 9; ++i) *o++ = d->qvel[i];
+    for (int i = 0; i < 9; ++i) *o++ = config_.obs_velocity_scale * d->qvel[i];
     for (int i = 0; i < 3; ++i) *o++ = d->xpos[3 * torso_ + i];
+    if (!config_.observe_x_position) obs_[17] = 0.0;
   }
 
   Config config_;

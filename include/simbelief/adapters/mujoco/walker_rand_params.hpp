@@ -79,6 +79,7 @@ struct WalkerRandParamsConfig {
   double healthy_height_high = 2.0;   ///< ... or height >= high ...
   double healthy_angle = 1.0;         ///< ... or |torso angle| >= this
   std::string model_path{};           ///< empty: the embedded MJCF; else a file with 8 bodies, 8 geoms, nv = 9, nu = 6
+  double obs_velocity_scale = 1.0;    ///< the clipped qvel entries are reported times this (> 0; 1 = as specified)
 };
 
 /// The planar walker with randomised physics and the sparse target-velocity reward. Copies are deep
@@ -232,6 +233,8 @@ class WalkerRandParams {
                     "must be >= 0 and finite", c.reset_noise);
     detail::require(detail::finite_positive(c.velocity_clip), where, "velocity_clip", "must be > 0 and finite",
                     c.velocity_clip);
+    detail::require(detail::finite_positive(c.obs_velocity_scale), where, "obs_velocity_scale",
+                    "must be > 0 and finite", c.obs_velocity_scale);
     detail::require(std::isfinite(c.healthy_height_low), where, "healthy_height_low", "must be finite",
                     c.healthy_height_low);
     detail::require(std::isfinite(c.healthy_height_high) && c.healthy_height_high > c.healthy_height_low, where,
@@ -267,7 +270,8 @@ class WalkerRandParams {
     const mjData* d = sim_.data();
     double* o = obs_.data();
     for (int i = 1; i < 9; ++i) *o++ = d->qpos[i];
-    for (int i = 0; i < 9; ++i) *o++ = std::clamp(d->qvel[i], -config_.velocity_clip, config_.velocity_clip);
+    for (int i = 0; i < 9; ++i)
+      *o++ = config_.obs_velocity_scale * std::clamp(d->qvel[i], -config_.velocity_clip, config_.velocity_clip);
   }
 
   Config config_;
