@@ -280,7 +280,24 @@ TEST_CASE("serialization: corrupt lengths, shapes and counts are refused before 
       ar("env_steps", std::int64_t(10));
       ar("update_tasks", std::vector<sb::Index>{0});
     });
-    CHECK(read_error(negative, "trainer", trainer).find("negative iteration") != std::string::npos);
+    CHECK(read_error(negative, "trainer", trainer).find("iteration -3 or env_steps 10 is outside [0, 2^53]") !=
+          std::string::npos);
+    const std::string huge = object_entry("trainer", [&](sb::OutputArchive& ar) {
+      ar("iteration", std::int64_t(1));
+      ar("env_steps", std::int64_t(9223372036854775807));  // would overflow at the next collection
+      ar("update_tasks", std::vector<sb::Index>{0});
+    });
+    CHECK(read_error(huge, "trainer", trainer).find("is outside [0, 2^53]") != std::string::npos);
+    // An optimizer step count at the top of int64 (found by the fuzzer: ++steps overflowed).
+    sb::Adam adam(3, {});
+    const std::string adam_huge = object_entry("adam", [&](sb::OutputArchive& ar) {
+      ar("steps", std::int64_t(9223372036854775807));
+      ar("m", sb::Vector<float>(sb::Vector<float>::Zero(3)));
+      ar("v", sb::Vector<float>(sb::Vector<float>::Zero(3)));
+    });
+    CHECK(read_error(adam_huge, "adam", adam).find("Adam: step count 9223372036854775807 is outside [0, 2^53]") !=
+          std::string::npos);
+    CHECK(adam.steps() == 0);  // nothing kept from the refused entry
     // A trainer before its first iteration (empty buffers) stored as if it had run one.
     sb::MetaTrainer<sb::PointRobotTasks> fresh(trainer_test::small_tasks(rng), trainer_test::tiny_config(), rng);
     std::stringstream ss;

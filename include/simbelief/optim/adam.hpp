@@ -71,11 +71,19 @@ class BasicAdam {
   const Vector<S>& first_moment() const noexcept { return m_; }
   const Vector<S>& second_moment() const noexcept { return v_; }
 
+  /// Largest step count a checkpoint may hold: beyond 2^53 a double no longer counts steps exactly
+  /// (and the bias corrections are 1 long before), so larger values can only come from a bad file.
+  static constexpr std::int64_t max_steps = std::int64_t(1) << 53;
+
   template <class Archive>
   void serialize(Archive& ar) {
-    ar("steps", steps_);
+    std::int64_t steps = steps_;  // checked before anything is kept
+    ar("steps", steps);
+    if (steps < 0 || steps > max_steps)
+      throw SerializationError("Adam: step count " + std::to_string(steps) + " is outside [0, 2^53]");
     ar("m", m_);
     ar("v", v_);
+    steps_ = steps;
   }
 
  private:

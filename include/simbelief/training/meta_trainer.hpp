@@ -290,9 +290,10 @@ class MetaTrainer {
     ar("env_steps", env_steps_);
     ar("update_tasks", update_tasks_);
     const Index train_count = Index(tasks_.train_tasks().size());
-    if (iteration_ < 0 || env_steps_ < 0)
-      throw SerializationError("MetaTrainer: negative iteration " + std::to_string(iteration_) + " or env_steps " +
-                               std::to_string(env_steps_));
+    constexpr Index max_count = Index(1) << 53;  // far beyond any run; keeps counter arithmetic exact
+    if (iteration_ < 0 || env_steps_ < 0 || iteration_ > max_count || env_steps_ > max_count)
+      throw SerializationError("MetaTrainer: iteration " + std::to_string(iteration_) + " or env_steps " +
+                               std::to_string(env_steps_) + " is outside [0, 2^53]");
     for (Index t : update_tasks_)
       if (t < 0 || t >= train_count)
         throw SerializationError("MetaTrainer: update task " + std::to_string(t) + " is not a train slot (0.." +
