@@ -118,6 +118,7 @@ EXAMPLE_DESCRIBE(sb::BisimBeliefLearner<>::Config) void describe(V& v, C& c) {
   v("bisim_form", c.bisim_form); v("bisim_w2", c.bisim_w2); v("bisim_pairing", c.bisim_pairing);
   v("dynamics_weight", c.dynamics_weight); v("bisim_weight", c.bisim_weight); v("kl_weight", c.kl_weight);
   v("latent_belief", c.latent_belief); v("inverse_dynamics", c.inverse_dynamics); v("offset_kl_loss", c.offset_kl_loss);
+  v("train_unused_offset", c.train_unused_offset);
 }
 EXAMPLE_DESCRIBE(sb::TanhGaussianPolicy<sb::MLP>::Config) void describe(V& v, C& c) { v("net", c.net); }
 EXAMPLE_DESCRIBE(sb::TwinCritic<sb::MLP>::Config) void describe(V& v, C& c) { v("net", c.net); }

@@ -10,6 +10,8 @@
 
 #include "support/gradcheck.hpp"
 
+#include <tuple>
+
 namespace sb = simbelief;
 
 namespace learner_test {
@@ -147,4 +149,35 @@ TEST_CASE("offset network: trained by the critic loss only when an offset mode i
     if (mode == sb::OffsetMode::none) CHECK(learner.belief().parameters(0) == before);
     else CHECK((learner.belief().parameters(0) - before).norm() > 0);
   }
+}
+
+TEST_CASE("offset network with offset none: L_off is skipped unless train_unused_offset, and nothing else changes") {
+  // Spec §3.5: with offset none the offset net reaches nothing; the reference still trains it by L_off.
+  auto run = [](bool train_unused) {
+    sb::Rng rng(21);
+    auto config = small_config<float>();
+    config.belief.offset = sb::OffsetMode::none;
+    config.train_unused_offset = train_unused;
+    LearnerT<float> learner({.obs = 3, .act = 2}, config, rng);
+    const sb::Batch<float> rows = random_rows<float>(learner.layout(), 2, 8, rng);
+    sb::Matrix<float> x, x_next;
+    learner.build_agent_inputs(rows, x, x_next);
+    const sb::Vector<float> offset_before = learner.belief().parameters(0);
+    const sb::LatentStats stats = learner.latent_update(rows, 2, 4, rng);
+    const bool offset_moved = (learner.belief().parameters(0) - offset_before).norm() > 0;
+    return std::tuple{stats, offset_moved, sb::Vector<float>(learner.latent_network().parameters()),
+                      sb::Vector<float>(learner.dynamics().parameters(0))};
+  };
+  const auto [skipped, skipped_moved, skipped_psi, skipped_g] = run(false);
+  const auto [trained, trained_moved, trained_psi, trained_g] = run(true);
+  CHECK_FALSE(skipped_moved);
+  CHECK(skipped.offset == 0);
+  CHECK(trained_moved);
+  CHECK(trained.offset > 0);
+  // psi_l and g (and the losses) are bit-identical either way: the offset net feeds nothing.
+  CHECK(skipped_psi == trained_psi);
+  CHECK(skipped_g == trained_g);
+  CHECK(skipped.dynamics == trained.dynamics);
+  CHECK(skipped.bisim == trained.bisim);
+  CHECK(skipped.kl == trained.kl);
 }

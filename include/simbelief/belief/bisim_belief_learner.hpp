@@ -95,6 +95,10 @@ class BisimBeliefLearner {
     bool latent_belief = true;             ///< false: the latent-off ablation
     bool inverse_dynamics = true;          ///< false: the inverse-off ablation
     bool offset_kl_loss = true;            ///< train the offset net by L_off (the reference does)
+    /// With offset mode `none` the offset net reaches nothing (spec §3.5), yet the reference still
+    /// trains it by L_off. true repeats that work (and so the offset net's weights in checkpoints);
+    /// false (default) skips it, which changes no other number and saves about 6% of an RL update.
+    bool train_unused_offset = false;
   };
 
   BisimBeliefLearner(Dims dims, Config config, Rng& rng)
@@ -170,7 +174,7 @@ class BisimBeliefLearner {
   /// g clipped; then L_off.
   LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng) {
     LatentStats stats;
-    if (config_.offset_kl_loss) {
+    if (config_.offset_kl_loss && (config_.belief.offset != OffsetMode::none || config_.train_unused_offset)) {
       belief_.zero_grad();
       stats.offset = belief_.offset_loss_and_gradients(stacked_h_.leftCols(batch.size()),
                                                        batch.obs.middleRows(layout_.mu_r(), layout_.latent),
