@@ -106,7 +106,8 @@ if(SIMBELIEF_WITH_MUJOCO)
     main.cpp
     adapters/mujoco/test_cheetah_vel_sparse.cpp
     adapters/mujoco/test_walker_rand_params.cpp
-    adapters/mujoco/test_mujoco_trainer.cpp)
+    adapters/mujoco/test_mujoco_trainer.cpp
+    adapters/mujoco/test_mujoco_panda.cpp)
   target_include_directories(simbelief_mujoco_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(simbelief_mujoco_tests PRIVATE simbelief::mujoco doctest::doctest)
   simbelief_target_options(simbelief_mujoco_tests)
