@@ -9,6 +9,13 @@
 // the thread's CPU clock, so other processes on a shared machine hit neither; its counter `overhead` =
 // adapter CPU time / raw CPU time - 1 (target <= 0.10). (The plain benchmarks' items_per_second are
 // also per CPU second, Google Benchmark's default.)
+//
+// BM_Mujoco{Reach,Push,PickAndPlace}_{Scripted,Random}: env steps per CPU second of the Panda tasks on
+// the MuJoCo backends (environments.md §4: ~2,100-2,400 env steps/s measured by the prototype). An env
+// step is the task layer's action law (IK) plus 20 MuJoCo substeps of 1/500 s with gravity
+// compensation; every 50 steps the episode ends and the next task of the seed-1 task set is reset
+// (BM_MujocoPandaReset times a reset and the first step alone). Scripted: the policies of
+// env/panda/scripted_policies.hpp (contacts with the cube happen); random: uniform actions.
 #include <benchmark/benchmark.h>
 #include <simbelief/adapters/mujoco/mujoco.hpp>
 
@@ -146,7 +153,69 @@ void BM_Interleaved(benchmark::State& state) {
   state.counters["adapter_steps_per_s"] = steps / adapter_s;
   state.counters["overhead"] = adapter_s / raw_s - 1.0;
 }
+// ---- the Panda tasks on the MuJoCo backends ----
+Eigen::VectorXd panda_scripted(const sb::MujocoPandaReach& e) {
+  return sb::panda::scripted_reach_action(e.ee_position(), e.goal());
+}
+Eigen::VectorXd panda_scripted(const sb::MujocoPandaPush& e) {
+  return sb::panda::scripted_push_action(e.ee_position(), e.backend().object_state().position, e.goal());
+}
+Eigen::VectorXd panda_scripted(const sb::MujocoPandaPickAndPlace& e) {
+  return sb::panda::scripted_pick_and_place_action(e.ee_position(), e.finger_width(), e.backend().object_state().position,
+                                                   e.goal());
+}
+
+// Env steps with the scripted (or random) policy, cycling through the task set. Push runs with the
+// plain z action (the scripted pusher's setting) unless ZRemap (the reference's default).
+template <class Tasks, bool Random, bool ZRemap = false>
+void BM_PandaSteps(benchmark::State& state) {
+  sb::Rng rng(1);
+  typename Tasks::Config config{};
+  if constexpr (requires { config.env.z_remap; }) config.env.z_remap = ZRemap;
+  const Tasks tasks(config, rng);
+  auto env = tasks.make_environment();
+  sb::Index task = 0;
+  env.set_task(tasks.task(task));
+  env.reset(rng);
+  Eigen::VectorXd a(env.action_dim());
+  for (auto _ : state) {
+    if constexpr (Random) {
+      for (sb::Index d = 0; d < a.size(); ++d) a(d) = sb::uniform(rng, -1.0, 1.0);
+    } else {
+      a = panda_scripted(env);
+    }
+    if (env.step(a).done) {
+      task = (task + 1) % tasks.num_tasks();
+      env.set_task(tasks.task(task));
+      env.reset(rng);
+    }
+  }
+  state.counters["env_steps_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+// A reset and the first step: the per-episode overhead (mj_resetData, two mj_forward).
+void BM_MujocoPandaReset(benchmark::State& state) {
+  sb::Rng rng(2);
+  const sb::MujocoPandaPickAndPlaceTasks tasks({}, rng);
+  auto env = tasks.make_environment();
+  env.set_task(tasks.task(0));
+  const Eigen::VectorXd a = Eigen::VectorXd::Zero(4);
+  for (auto _ : state) {
+    env.reset(rng);
+    env.step(a);
+  }
+  state.counters["resets_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+}
 }  // namespace
+
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaReachTasks, false>)->Name("BM_MujocoReach_Scripted");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaPushTasks, false>)->Name("BM_MujocoPush_Scripted");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaPushTasks, false, true>)->Name("BM_MujocoPush_ScriptedZRemap");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaPickAndPlaceTasks, false>)->Name("BM_MujocoPickAndPlace_Scripted");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaReachTasks, true>)->Name("BM_MujocoReach_Random");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaPushTasks, true>)->Name("BM_MujocoPush_Random");
+BENCHMARK(BM_PandaSteps<sb::MujocoPandaPickAndPlaceTasks, true>)->Name("BM_MujocoPickAndPlace_Random");
+BENCHMARK(BM_MujocoPandaReset);
 
 BENCHMARK(BM_Raw<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Raw")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Adapter<sb::CheetahVelSparse>)->Name("BM_CheetahVelSparse_Adapter")->Unit(benchmark::kMillisecond);
