@@ -9,7 +9,7 @@ endfunction()
 
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
-simbelief_add_example(panda_reach)  # --backend kinematic always; bullet with -DSIMBELIEF_WITH_BULLET=ON
+simbelief_add_example(panda_reach)  # --backend kinematic always; bullet / mujoco with their options ON
 
 # MuJoCo task suites (-DSIMBELIEF_WITH_MUJOCO=ON).
 if(SIMBELIEF_WITH_MUJOCO)
@@ -19,11 +19,18 @@ if(SIMBELIEF_WITH_MUJOCO)
   endforeach()
 endif()
 
-# Panda tasks on Bullet (-DSIMBELIEF_WITH_BULLET=ON): Push and Pick-And-Place, and panda_reach's --backend bullet.
-if(SIMBELIEF_WITH_BULLET)
-  target_link_libraries(panda_reach PRIVATE simbelief::bullet)
+# Panda tasks on Bullet (-DSIMBELIEF_WITH_BULLET=ON) and/or MuJoCo (-DSIMBELIEF_WITH_MUJOCO=ON): Push and
+# Pick-And-Place, and panda_reach's --backend bullet / mujoco.
+if(SIMBELIEF_WITH_BULLET OR SIMBELIEF_WITH_MUJOCO)
   foreach(example panda_push panda_pick_and_place)
     simbelief_add_example(${example})
-    target_link_libraries(${example} PRIVATE simbelief::bullet)
+  endforeach()
+  foreach(example panda_reach panda_push panda_pick_and_place)
+    if(SIMBELIEF_WITH_BULLET)
+      target_link_libraries(${example} PRIVATE simbelief::bullet)
+    endif()
+    if(SIMBELIEF_WITH_MUJOCO)
+      target_link_libraries(${example} PRIVATE simbelief::mujoco)
+    endif()
   endforeach()
 endif()

@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Panda-Push (environments.md §3, §5, §6, algorithm.md §6.5, §7) on the Bullet backend:
-// train, evaluate; `--baselines` prints the random, zero-action and scripted policies' success.
+// SimBelief on Panda-Push (environments.md §3-§6, algorithm.md §6.5, §7) on the Bullet or the MuJoCo
+// backend: train, evaluate; `--baselines` prints the random, zero-action and scripted policies' success.
 //   panda_push --preset fast --seed 1 --out results/panda_push_fast_s1
-//   panda_push --baselines --seed 1 [--z-remap off]
+//   panda_push --backend mujoco --preset fast --seed 1 --out results/panda_push_mujoco_fast_s1
+//   panda_push --baselines --seed 1 [--backend bullet|mujoco] [--z-remap off]
 // The reference wrapper's z remap (a_z -> always down) is on by default, as in the reference;
 // `--z-remap off` gives the plain action (the scripted pusher's setting). Built with
-// -DSIMBELIEF_WITH_BULLET=ON only. Presets: reference (N = 3, 2000 iterations) and fast.
+// -DSIMBELIEF_WITH_BULLET=ON (backend bullet, the default) or -DSIMBELIEF_WITH_MUJOCO=ON (backend mujoco)
+// only. Presets: reference (N = 3, 2000 iterations) and fast.
 #include "common/panda_example.hpp"
 
 namespace pe = panda_example;
@@ -16,12 +18,24 @@ int main(int argc, char** argv) {
   spec.environment = "PandaPush";
   spec.default_out = "results/panda_push";
   spec.task = pe::Task::push;
-  spec.default_backend = "bullet";
-  spec.backends = {"bullet"};
-  spec.usage = "[--backend bullet]   [--z-remap on|off]   (the reference's always-down z; default on)   "
+  // bullet when built with it (-DSIMBELIEF_WITH_BULLET=ON), mujoco when built with it (-DSIMBELIEF_WITH_MUJOCO=ON);
+  // the default is the first of these.
+#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
+  spec.backends.push_back("bullet");
+#endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+  spec.backends.push_back("mujoco");
+#endif
+  spec.default_backend = spec.backends.front();
+  spec.usage = "[--backend bullet|mujoco]   [--z-remap on|off]   (the reference's always-down z; default on)   "
                "[--obs-position-scale X]\n       [--baselines]   (random and scripted policies' success on the seed's "
                "eval tasks)";
   const std::string backend = pe::backend_from_args(argc, argv, spec.default_backend);
+#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
   if (backend == "bullet") return pe::run<simbelief::BulletPandaPushTasks>(argc, argv, spec, backend);
+#endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+  if (backend == "mujoco") return pe::run<simbelief::MujocoPandaPushTasks>(argc, argv, spec, backend);
+#endif
   example::fail(spec.program, pe::backend_error(spec, "invalid --backend", backend), spec.usage);
 }

@@ -3,9 +3,10 @@
 // `--baselines` prints the random, zero-action and scripted policies' success.
 //   panda_reach --backend kinematic --preset fast --seed 1 --out results/panda_reach_fast_s1
 //   panda_reach --backend bullet --preset fast --seed 1 --out results/panda_reach_bullet_fast_s1
-//   panda_reach --baselines --seed 1 [--backend bullet]
+//   panda_reach --backend mujoco --preset fast --seed 1 --out results/panda_reach_mujoco_fast_s1
+//   panda_reach --baselines --seed 1 [--backend bullet|mujoco]
 // Backends: kinematic (dependency-free, the default) and, when built with -DSIMBELIEF_WITH_BULLET=ON,
-// bullet. Presets: reference (the reference code's N = 2, see examples/common/panda_example.hpp) and fast.
+// bullet; when built with -DSIMBELIEF_WITH_MUJOCO=ON, mujoco. Presets: reference (the reference code's N = 2, see examples/common/panda_example.hpp) and fast.
 #include "common/panda_example.hpp"
 
 namespace pe = panda_example;
@@ -21,13 +22,20 @@ int main(int argc, char** argv) {
 #if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
   spec.backends.push_back("bullet");
 #endif
-  spec.usage = "[--backend kinematic|bullet]   (bullet needs -DSIMBELIEF_WITH_BULLET=ON)   [--obs-position-scale X]   "
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+  spec.backends.push_back("mujoco");
+#endif
+  spec.usage = "[--backend kinematic|bullet|mujoco]   (bullet needs -DSIMBELIEF_WITH_BULLET=ON, mujoco "
+               "-DSIMBELIEF_WITH_MUJOCO=ON)   [--obs-position-scale X]   "
                "(positions in the observation times X; 1 = the reference)\n       [--baselines]   (random and scripted "
                "policies' success on the seed's eval tasks)";
   const std::string backend = pe::backend_from_args(argc, argv, spec.default_backend);
   if (backend == "kinematic") return pe::run<simbelief::KinematicPandaReachTasks>(argc, argv, spec, backend);
 #if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
   if (backend == "bullet") return pe::run<simbelief::BulletPandaReachTasks>(argc, argv, spec, backend);
+#endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+  if (backend == "mujoco") return pe::run<simbelief::MujocoPandaReachTasks>(argc, argv, spec, backend);
 #endif
   example::fail(spec.program, pe::backend_error(spec, "invalid --backend", backend), spec.usage);
 }

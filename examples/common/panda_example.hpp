@@ -13,6 +13,9 @@
 #if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
 #include <simbelief/adapters/bullet/bullet.hpp>
 #endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+#include <simbelief/adapters/mujoco/panda.hpp>
+#endif
 
 #include <cstdio>
 #include <cstring>
@@ -75,7 +78,7 @@ C reference_preset(Task task) {
 
 // Tuned for 2 cores and a 30-minute budget; every difference from `reference` is listed in
 // docs/results.md with its reason. Reach (kinematic backend) as before; Push and Pick-And-Place simulate
-// ~800 env steps/s on Bullet, so they also collect fewer meta-episodes per iteration.
+// ~800 env steps/s on Bullet (~900-1,700 on MuJoCo), so they also collect fewer meta-episodes per iteration.
 template <class C>
 C fast_preset(Task task) {
   C c = reference_preset<C>(task);
@@ -139,6 +142,40 @@ void describe_backend(V& v, B& b) {
   v("scene_friction", b.scene_friction);
   v("link_friction", b.link_friction);
   v("collision_margin", b.collision_margin);
+}
+#endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+// Every scalar field of MujocoBackendConfig (contact_solref, contact_solimp and hand_half_extents,
+// arrays, keep their defaults).
+template <class V, class B>
+  requires std::same_as<std::remove_const_t<B>, pa::MujocoBackendConfig>
+void describe_backend(V& v, B& b) {
+  v("substeps", b.substeps);
+  v("substep_dt", b.substep_dt);
+  v("gravity", b.gravity);
+  v("implicit_integrator", b.implicit_integrator);
+  v("gravity_compensation", b.gravity_compensation);
+  v("arm_kp", b.arm_kp);
+  v("arm_kv", b.arm_kv);
+  v("arm_armature", b.arm_armature);
+  v("arm_damping", b.arm_damping);
+  v("finger_kp", b.finger_kp);
+  v("finger_kv", b.finger_kv);
+  v("finger_armature", b.finger_armature);
+  v("finger_damping", b.finger_damping);
+  v("solver_iterations", b.solver_iterations);
+  v("elliptic_cone", b.elliptic_cone);
+  v("impratio", b.impratio);
+  v("contact_condim", b.contact_condim);
+  v("table_friction", b.table_friction);
+  v("cube_friction", b.cube_friction);
+  v("pad_friction", b.pad_friction);
+  v("link_friction", b.link_friction);
+  v("torsional_friction", b.torsional_friction);
+  v("link_collider_radius", b.link_collider_radius);
+  v("link_inertia_radius", b.link_inertia_radius);
+  v("link_inertia_length", b.link_inertia_length);
+  v("hand_box_offset", b.hand_box_offset);
 }
 #endif
 
@@ -275,7 +312,7 @@ inline std::string backend_error(const Spec& spec, const std::string& where, con
   for (const auto& b : spec.backends) names += (names.empty() ? "" : ", ") + b;
   std::string why = "this build has: " + names;
   if (name == "bullet") why += " (configure with -DSIMBELIEF_WITH_BULLET=ON for bullet)";
-  if (name == "mujoco") why += " (the MuJoCo Panda backend is not built yet)";
+  if (name == "mujoco") why += " (configure with -DSIMBELIEF_WITH_MUJOCO=ON for mujoco)";
   return where + " '" + name + "': " + why;
 }
 
