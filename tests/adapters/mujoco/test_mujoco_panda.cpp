@@ -8,6 +8,7 @@
 #include <simbelief/env/bamdp_wrapper.hpp>
 
 #include "env/config_error_check.hpp"
+#include "support/allocation_counter.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -315,6 +316,21 @@ TEST_CASE("MuJoCo Panda: copies (model and data, warm start included) continue b
   b3.step();
   CHECK(b3.joint_positions() == b2.joint_positions());
   CHECK(b3.object_state().position == b2.object_state().position);
+}
+
+TEST_CASE("MuJoCo Panda: step and reset allocate nothing after warm-up") {
+  sb::MujocoPandaPickAndPlace env;
+  env.set_task({.goal = {0.05, -0.06, 0.08}, .object_start = {0.0, 0.0, 0.02}});
+  sb::Rng rng{2};
+  env.reset(rng);
+  Eigen::VectorXd a(4);
+  a << 0.3, -0.2, -0.5, 1.0;
+  env.step(a);
+  sb::test::AllocationScope scope;
+  for (int t = 0; t < 20; ++t) env.step(a);
+  env.reset(rng);
+  env.step(a);
+  CHECK(scope.count() == 0);
 }
 
 TEST_CASE("MuJoCo Panda: observation layouts of the three tasks") {
