@@ -14,8 +14,9 @@
 ///   friction cone, impratio 10. One environment step = `substeps` (20) calls of mj_step1 / mj_step2.
 /// - The arm: bodies link1..link7 nested under a fixed base at (-0.6, 0, 0), each with `pos` = the
 ///   joint origin and `quat` = Rx(roll) (URDF conventions, as arm_table.hpp), a hinge about `0 0 1`
-///   with the table's limits, its identified mass at the joint frame with the inertia of a solid
-///   cylinder (as the Bullet backend), and a sphere collider; the hand body 0.107 along joint 7's z
+///   with the table's limits and armature `arm_armature` (0.1: without it the light distal links
+///   chatter under the stiff servo and a grasped cube squirts out), its identified mass at the joint
+///   frame with the inertia of a solid cylinder (as the Bullet backend), and a sphere collider; the hand body 0.107 along joint 7's z
 ///   with `quat` = Rz(-pi/4), 0.73 kg, a box collider and the grasp point as the site `grasp` 0.105
 ///   along its z; two finger bodies 0.0584 along the hand z with slide joints along +y and -y,
 ///   [0, 0.04], 0.015 kg, armature `finger_armature`, damping `finger_damping`, and the pad boxes
