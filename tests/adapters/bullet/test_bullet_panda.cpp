@@ -7,6 +7,7 @@
 #include <simbelief/adapters/bullet/bullet.hpp>
 #include <simbelief/env/bamdp_wrapper.hpp>
 
+#include "adapters/panda_backend_checks.hpp"
 #include "env/config_error_check.hpp"
 
 #include <cmath>
@@ -21,58 +22,7 @@ using sb::test::config_error_message;
 using sb::test::contains;
 
 namespace bullet_test {
-Eigen::VectorXd random_action(sb::Rng& rng, sb::Index n) {
-  Eigen::VectorXd a(n);
-  for (sb::Index i = 0; i < n; ++i) a(i) = sb::uniform(rng, -1.0, 1.0);
-  return a;
-}
-
-pa::ArmVector random_arm(sb::Rng& rng, double margin = 0.2) {
-  pa::ArmVector q;
-  for (int i = 0; i < pa::arm_dof; ++i) {
-    q(i) = sb::uniform(rng, pa::joints[std::size_t(i)].lower + margin, pa::joints[std::size_t(i)].upper - margin);
-  }
-  return q;
-}
-
-// Observations and rewards of one episode of random actions (rng drives the actions).
-template <class Env>
-std::vector<double> random_episode(Env& env, sb::Rng& rng) {
-  std::vector<double> trace;
-  env.reset(rng);
-  for (sb::Index t = 0; t < env.episode_length(); ++t) {
-    const sb::StepResult r = env.step(random_action(rng, env.action_dim()));
-    trace.insert(trace.end(), env.observation().begin(), env.observation().end());
-    trace.push_back(r.reward);
-  }
-  return trace;
-}
-
-// Success at any step of one episode (as MetaTrainer::evaluate counts it) and at the last step.
-struct Outcome {
-  bool any = false;
-  bool last = false;
-};
-template <class Env, class Policy>
-Outcome scripted_episode(Env& env, const typename Env::Task& task, sb::Rng& rng, Policy&& policy) {
-  env.set_task(task);
-  env.reset(rng);
-  Outcome out;
-  sb::StepResult r;
-  for (sb::Index t = 0; t < env.episode_length(); ++t) {
-    r = env.step(policy(env));
-    out.any = out.any || r.success;
-  }
-  out.last = r.success;
-  return out;
-}
-Eigen::VectorXd reach_policy(const sb::BulletPandaReach& e) { return pa::scripted_reach_action(e.ee_position(), e.goal()); }
-Eigen::VectorXd push_policy(const sb::BulletPandaPush& e) {
-  return pa::scripted_push_action(e.ee_position(), e.backend().object_state().position, e.goal());
-}
-Eigen::VectorXd pick_and_place_policy(const sb::BulletPandaPickAndPlace& e) {
-  return pa::scripted_pick_and_place_action(e.ee_position(), e.finger_width(), e.backend().object_state().position, e.goal());
-}
+using namespace sb::test::panda_checks;
 }  // namespace bullet_test
 using namespace bullet_test;
 
@@ -163,18 +113,9 @@ TEST_CASE("Bullet Panda: joint tracking under the position motors") {
 }
 
 TEST_CASE("Bullet Panda: scripted Reach succeeds on 50 of 50 tasks") {
-  sb::Rng rng{73};
-  const sb::BulletPandaReachTasks tasks({}, rng);
-  sb::BulletPandaReach env = tasks.make_environment();
-  int any = 0, last = 0;
-  for (sb::Index i = 0; i < 50; ++i) {
-    const Outcome o = scripted_episode(env, tasks.task(i), rng, reach_policy);
-    any += o.any ? 1 : 0;
-    last += o.last ? 1 : 0;
-  }
-  std::printf("Bullet scripted Reach: %d/50 (any step), %d/50 (last step)\n", any, last);
-  CHECK(any == 50);
-  CHECK(last == 50);
+  const auto s = scripted_successes<sb::BulletPandaReachTasks>({}, 50, ReachPolicy{}, "Bullet scripted Reach");
+  CHECK(s.any == 50);
+  CHECK(s.last == 50);
 }
 
 TEST_CASE("Bullet Panda: scripted Push succeeds on at least 14 of 20 tasks, with and without the z remap") {
@@ -182,63 +123,20 @@ TEST_CASE("Bullet Panda: scripted Push succeeds on at least 14 of 20 tasks, with
   // wrapper's z remap (always down, the default) it cannot lift, the pads slide on the table, and it
   // pushes from table height instead; the prototype measured 8/20 there (environments.md §3).
   for (const bool z_remap : {false, true}) {
-    sb::Rng rng{73};
-    const sb::BulletPandaPushTasks tasks({.env = {.z_remap = z_remap}}, rng);
-    sb::BulletPandaPush env = tasks.make_environment();
-    int any = 0, last = 0;
-    for (sb::Index i = 0; i < 20; ++i) {
-      const Outcome o = scripted_episode(env, tasks.task(i), rng, push_policy);
-      any += o.any ? 1 : 0;
-      last += o.last ? 1 : 0;
-    }
-    std::printf("Bullet scripted Push (z remap %s): %d/20 (any step), %d/20 (last step)\n", z_remap ? "on" : "off", any,
-                last);
-    CHECK(any >= 14);
+    const char* label = z_remap ? "Bullet scripted Push (z remap on)" : "Bullet scripted Push (z remap off)";
+    const auto s = scripted_successes<sb::BulletPandaPushTasks>({.env = {.z_remap = z_remap}}, 20, PushPolicy{}, label);
+    CHECK(s.any >= 14);
   }
 }
 
 TEST_CASE("Bullet Panda: scripted Pick-And-Place succeeds on at least 18 of 20 tasks") {
-  sb::Rng rng{73};
-  const sb::BulletPandaPickAndPlaceTasks tasks({}, rng);
-  sb::BulletPandaPickAndPlace env = tasks.make_environment();
-  int any = 0, last = 0;
-  for (sb::Index i = 0; i < 20; ++i) {
-    const Outcome o = scripted_episode(env, tasks.task(i), rng, pick_and_place_policy);
-    any += o.any ? 1 : 0;
-    last += o.last ? 1 : 0;
-  }
-  std::printf("Bullet scripted Pick-And-Place: %d/20 (any step), %d/20 (last step)\n", any, last);
-  CHECK(any >= 18);
+  const char* label = "Bullet scripted Pick-And-Place";
+  const auto s = scripted_successes<sb::BulletPandaPickAndPlaceTasks>({}, 20, PickAndPlacePolicy{}, label);
+  CHECK(s.any >= 18);
 }
 
 TEST_CASE("Bullet Panda: equal seeds give identical trajectories; episodes do not depend on earlier ones") {
-  auto run = [](std::uint64_t seed) {
-    sb::Rng rng{seed};
-    const sb::BulletPandaPickAndPlaceTasks tasks({.num_tasks = 4, .num_train = 2, .num_eval = 2}, rng);
-    sb::BamdpWrapper<sb::BulletPandaPickAndPlace> env(tasks.make_environment(), {.episodes_per_task = 2});
-    std::vector<double> trace;
-    env.set_task(tasks.task(tasks.train_tasks()[0]));
-    env.reset(rng);
-    while (!env.done()) {
-      const sb::StepResult r = env.step(random_action(rng, 4));
-      trace.insert(trace.end(), env.observation().begin(), env.observation().end());
-      trace.push_back(r.reward);
-    }
-    return trace;
-  };
-  const std::vector<double> a = run(21), b = run(21), c = run(22);
-  CHECK(a.size() == 2 * 50 * 24);
-  CHECK(a == b);
-  CHECK(a != c);
-
-  // The same episode after another one (a fresh Bullet world per reset) equals it on a fresh env.
-  const pa::ObjectTask task{.goal = {0.05, -0.06, 0.08}, .object_start = {-0.03, 0.04, 0.02}};
-  sb::BulletPandaPush used, fresh;
-  used.set_task(task);
-  fresh.set_task(task);
-  sb::Rng r1{5}, r2{5}, other{6};
-  random_episode(used, other);
-  CHECK(random_episode(used, r1) == random_episode(fresh, r2));
+  check_determinism<sb::BulletPandaPickAndPlaceTasks, sb::BulletPandaPush>();
 }
 
 TEST_CASE("Bullet Panda: copies (cheap: the world is rebuilt from the state) and moves") {
