@@ -57,7 +57,7 @@ Trainer::Config reference_preset() {
 // docs/results.md with its reason.
 Trainer::Config fast_preset() {
   Trainer::Config c = reference_preset();
-  c.iterations = 75;
+  c.iterations = 120;  // about 19 minutes with one thread on the shared 2 cores (docs/results.md, round 4)
   c.initial_rollouts = 1;
   c.rollouts_per_task = 2;
   c.rl_updates_per_iteration = 200;
@@ -70,6 +70,9 @@ Trainer::Config fast_preset() {
   // The reference's global-norm bisimulation loss spiked to 1e2-1e4 and drove the divergence of
   // the first fast run; the per-pair (DBC) form stays at ~0.5 (docs/results.md).
   c.learner.bisim_form = sb::BisimLossForm::per_pair;
+  // alpha 0.2 (the reference's) keeps the policy near maximal entropy against rewards of at most 2
+  // per step, and its deterministic mean jumps between regimes; 0.1 learned steadily (round 4).
+  c.agent.alpha = 0.1;
   return c;
 }
 

@@ -55,7 +55,7 @@ Trainer::Config reference_preset() {
 // docs/results.md with its reason.
 Trainer::Config fast_preset() {
   Trainer::Config c = reference_preset();
-  c.iterations = 50;
+  c.iterations = 75;  // about 13 minutes with one thread on the shared 2 cores (docs/results.md, round 4)
   c.initial_rollouts = 1;
   c.rollouts_per_task = 2;
   c.rl_updates_per_iteration = 200;
@@ -65,6 +65,9 @@ Trainer::Config fast_preset() {
   c.vae_sequences_per_task = 1;
   c.vae_buffer_capacity = 20000;
   c.policy_buffer_capacity = 100000;
+  // As the cheetah's: the reference's global-norm bisimulation loss spikes; the per-pair (DBC) form
+  // is stable (docs/results.md, round 4).
+  c.learner.bisim_form = sb::BisimLossForm::per_pair;
   return c;
 }
 
