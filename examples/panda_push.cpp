@@ -18,14 +18,7 @@ int main(int argc, char** argv) {
   spec.environment = "PandaPush";
   spec.default_out = "results/panda_push";
   spec.task = pe::Task::push;
-  // bullet when built with it (-DSIMBELIEF_WITH_BULLET=ON), mujoco when built with it (-DSIMBELIEF_WITH_MUJOCO=ON);
-  // the default is the first of these.
-#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
-  spec.backends.push_back("bullet");
-#endif
-#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
-  spec.backends.push_back("mujoco");
-#endif
+  spec.backends = pe::physics_backends();  // bullet and/or mujoco, as built; the first is the default
   spec.default_backend = spec.backends.front();
   spec.usage = "[--backend bullet|mujoco]   [--z-remap on|off]   (the reference's always-down z; default on)   "
                "[--obs-position-scale X]\n       [--baselines]   (random and scripted policies' success on the seed's "

@@ -19,12 +19,7 @@ int main(int argc, char** argv) {
   spec.task = pe::Task::reach;
   spec.default_backend = "kinematic";
   spec.backends = {"kinematic"};
-#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
-  spec.backends.push_back("bullet");
-#endif
-#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
-  spec.backends.push_back("mujoco");
-#endif
+  for (const std::string& name : pe::physics_backends()) spec.backends.push_back(name);
   spec.usage = "[--backend kinematic|bullet|mujoco]   (bullet needs -DSIMBELIEF_WITH_BULLET=ON, mujoco "
                "-DSIMBELIEF_WITH_MUJOCO=ON)   [--obs-position-scale X]   "
                "(positions in the observation times X; 1 = the reference)\n       [--baselines]   (random and scripted "

@@ -249,6 +249,19 @@ struct Spec {
   std::string usage;         ///< the environment flags' usage line
 };
 
+/// The physics backends this build has, in default order: bullet (-DSIMBELIEF_WITH_BULLET=ON), then
+/// mujoco (-DSIMBELIEF_WITH_MUJOCO=ON).
+inline std::vector<std::string> physics_backends() {
+  std::vector<std::string> names;
+#if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
+  names.push_back("bullet");
+#endif
+#if defined(SIMBELIEF_WITH_MUJOCO) && SIMBELIEF_WITH_MUJOCO
+  names.push_back("mujoco");
+#endif
+  return names;
+}
+
 /// `--baselines [--seed S]`: the random, zero-action and scripted policies on the seed's eval tasks
 /// (with N of the reference preset), one JSON line.
 template <class Tasks>
