@@ -8,6 +8,7 @@
 #include <simbelief/rl/tanh_gaussian_policy.hpp>
 #include <simbelief/rl/twin_critic.hpp>
 
+#include "support/allocation_counter.hpp"
 #include "support/gradcheck.hpp"
 
 #include <tuple>
@@ -180,4 +181,45 @@ TEST_CASE("offset network with offset none: L_off is skipped unless train_unused
   CHECK(skipped.dynamics == trained.dynamics);
   CHECK(skipped.bisim == trained.bisim);
   CHECK(skipped.kl == trained.kl);
+}
+
+TEST_CASE("latent learner: a side job beside L_dyn on a second lane changes no bit and runs once") {
+  // Two identical learners; one runs latent_update with a lane bound (the side job and the
+  // bisimulation targets may run on the second core), the other with none (side job first).
+  auto run = [](bool with_lane, bool latent_belief, int& side_runs) {
+    sb::Rng rng(11);
+    auto config = small_config<float>();
+    config.latent_belief = latent_belief;
+    LearnerT<float> learner({.obs = 3, .act = 2}, config, rng);
+    const sb::Batch<float> batch = random_rows<float>(learner.layout(), 2, 4096, rng);  // large enough to cut products
+    sb::Matrix<float> x, x_next;
+    sb::Vector<float> side_out;
+    sb::detail::WorkerLane lane;
+    sb::detail::LaneScope scope(with_lane ? &lane : nullptr);
+    for (int update = 0; update < 2; ++update) {
+      learner.build_agent_inputs(batch, x, x_next);
+      sb::Rng latent_rng(rng());
+      sb::test::AllocationScope allocations;
+      const sb::LatentStats s = learner.latent_update(batch, 2, 2048, latent_rng, [&] {
+        ++side_runs;
+        side_out.noalias() = x.rowwise().sum();  // reads the shared inputs, writes its own state
+      });
+      if (update == 1) CHECK(allocations.count() == 0);  // this thread's share allocates nothing after warm-up
+      CHECK(s.finite);
+    }
+    std::vector<sb::Vector<float>> state{learner.latent_network().parameters(), side_out};
+    for (std::size_t i = 0; i < learner.dynamics().num_parameter_blocks(); ++i)
+      state.push_back(learner.dynamics().parameters(i));
+    return state;
+  };
+  for (const bool latent_belief : {true, false}) {
+    CAPTURE(latent_belief);
+    int runs_lane = 0, runs_plain = 0;
+    const auto with_lane = run(true, latent_belief, runs_lane);
+    const auto plain = run(false, latent_belief, runs_plain);
+    CHECK(runs_lane == 2);
+    CHECK(runs_plain == 2);
+    REQUIRE(with_lane.size() == plain.size());
+    for (std::size_t i = 0; i < plain.size(); ++i) CHECK(with_lane[i] == plain[i]);
+  }
 }

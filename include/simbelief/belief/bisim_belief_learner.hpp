@@ -9,6 +9,7 @@
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
 #include <simbelief/belief/vae.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/detail/lanes.hpp>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/model/latent_dynamics.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
@@ -171,8 +172,11 @@ class BisimBeliefLearner {
 
   /// Steps 4-6: L_dyn, L_bisim and L_KL on the rows of the last build_agent_inputs, laid out
   /// task-major (`tasks` blocks of `per_task` rows) for the pairing, one summed step with psi_l and
-  /// g clipped; then L_off.
-  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng) {
+  /// g clipped; then L_off. `side` is other work that writes disjoint state (the trainer passes the
+  /// critic step): with a lane bound (detail/lanes.hpp) it runs on the second core, followed there
+  /// by the bisimulation targets, beside the rest of L_dyn; without one it simply runs first.
+  template <class Side>
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side) {
     LatentStats stats;
     if (config_.offset_kl_loss && (config_.belief.offset != OffsetMode::none || config_.train_unused_offset)) {
       belief_.zero_grad();
@@ -181,8 +185,11 @@ class BisimBeliefLearner {
                                                        batch.obs.middleRows(layout_.lv_r(), layout_.latent));
       offset_optim_.step(belief_);
     }
-    if (!config_.latent_belief) return stats;
-    latent_gradients(batch, tasks, per_task, rng, stats);
+    if (!config_.latent_belief) {
+      side();
+      return stats;
+    }
+    latent_gradients(batch, tasks, per_task, rng, stats, side);
     stats.latent_grad_norm = double(latent_.gradients().norm());
     if (config_.latent_belief_clip_norm > 0) clip_by_global_norm(latent_.gradients(), S(config_.latent_belief_clip_norm));
     latent_optim_.step(latent_.parameters(), latent_.gradients());
@@ -194,65 +201,59 @@ class BisimBeliefLearner {
                    std::isfinite(stats.offset);
     return stats;
   }
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng) {
+    return latent_update(batch, tasks, per_task, rng, [] {});
+  }
 
   /// The gradients of latent_update without any step: psi_l's gradients (`latent_network()`) and
   /// the dynamics' gradients are set (not accumulated). Requires build_agent_inputs on `batch`.
   /// The loss value is w_dyn L_dyn + w_bisim L_bisim + w_kl L_KL with the bisimulation target D
-  /// treated as a constant (the reference's stop-gradient).
-  double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats) {
+  /// treated as a constant (the reference's stop-gradient). `side`: see latent_update.
+  template <class Side>
+  double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats,
+                          Side&& side) {
     const Index n = batch.size(), k = layout_.latent;
     SIMBELIEF_ASSERT(stacked_h_.cols() == 2 * n && tasks * per_task == n, "latent_update: call build_agent_inputs first");
     const auto obs = batch.obs.topRows(dims_.obs);
     const auto next_obs = batch.next_obs.topRows(dims_.obs);
     const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
     const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
-    d_latent_.setZero(2 * k, 2 * n);
-    // L_dyn on reparameterised samples z ~ b_l(h), z' ~ b_l(h').
+    // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn, fresh
+    // samples for L_bisim, then the pairing.
     sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_dyn_, z_dyn_);
+    sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_bisim_, z_bisim_);
+    bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
     dynamics_.zero_grad();
-    const auto dyn = dynamics_.loss_and_gradients(obs, batch.action, batch.reward, next_obs, z_dyn_.leftCols(n),
-                                                  z_dyn_.rightCols(n));
+    dynamics_.encode_states(obs, next_obs);
+    // The bisimulation targets need only g(o), g(o') and the dynamics' parameters before the step
+    // (the predict paths, with their own buffers), so they run beside the rest of L_dyn; the
+    // gradients are summed afterwards in one fixed order.
+    auto side_then_bisim = [&] {
+      side();
+      stats.bisim = bisim_loss_and_sample_gradient(batch, n);
+    };
+    DynamicsStats dyn;
+    detail::run_beside(side_then_bisim, [&] {
+      dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n), z_dyn_.rightCols(n));
+      // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
+      kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
+      d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
+      kl_diagonal_gaussian_backward<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_, d_kl_lv_,
+                                       d_unused_mu_, d_unused_lv_);
+    });
     stats.transition = dyn.transition;
     stats.reward = dyn.reward;
     stats.inverse = dyn.inverse;
     stats.dynamics = dyn.total;
+    stats.kl = double(kl_.mean());
+
+    // dL/d[mu_l, lv_l] over [h, h']: L_dyn's share, then L_bisim's, then L_KL's.
+    d_latent_.setZero(2 * k, 2 * n);
     if (config_.dynamics_weight != 1.0)
       for (std::size_t b = 0; b < dynamics_.num_parameter_blocks(); ++b) dynamics_.gradients(b) *= S(config_.dynamics_weight);
     accumulate_sample_gradient(dynamics_.grad_z(), 0, n, S(config_.dynamics_weight));
     accumulate_sample_gradient(dynamics_.grad_z_next(), n, n, S(config_.dynamics_weight));
-
-    // L_bisim on fresh samples; the dynamics distance is a constant target (full stop-gradient).
-    sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_bisim_, z_bisim_);
-    const std::vector<Index> partner = bisim_partners(tasks, per_task, config_.bisim_pairing, rng);
-    z_now_ = z_bisim_.leftCols(n);
-    z_next_ = z_bisim_.rightCols(n);
-    gather_partners<S>(z_now_, partner, z_now_partner_);
-    gather_partners<S>(z_next_, partner, z_next_partner_);
-    const Matrix<S>& g_o = dynamics_.encoded_state();
-    const Matrix<S>& g_next = dynamics_.encoded_next_state();
-    reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action);
-    reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action);
-    dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_);
-    dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_);
-    if (config_.inverse_dynamics) {
-      inverse_i_ = dynamics_.predict_inverse(g_o, z_now_, g_next, z_next_);
-      inverse_j_ = dynamics_.predict_inverse(g_o, z_now_partner_, g_next, z_next_partner_);
-    } else {
-      inverse_i_.setZero(dims_.act, n);
-      inverse_j_.setZero(dims_.act, n);
-    }
-    bisim_target<S>(reward_i_, reward_j_, mean_i_, std_i_, mean_j_, std_j_, inverse_i_, inverse_j_, config_.bisim_w2,
-                    distance_);
-    stats.bisim = double(bisim_loss<S>(z_now_, partner, distance_, config_.bisim_form, d_z_bisim_));
-    d_z_bisim_ *= S(config_.bisim_weight);
     accumulate_bisim_gradient(n);
-
-    // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
-    kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
-    stats.kl = double(kl_.mean());
-    d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
-    kl_diagonal_gaussian_backward<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_, d_kl_lv_,
-                                     d_unused_mu_, d_unused_lv_);
     d_latent_.topLeftCorner(k, n) += d_kl_mu_;
     d_latent_.bottomLeftCorner(k, n) += d_kl_lv_;
 
@@ -261,6 +262,9 @@ class BisimBeliefLearner {
     latent_.zero_grad();
     latent_.backward_parameters(d_latent_);
     return config_.dynamics_weight * stats.dynamics + config_.bisim_weight * stats.bisim + config_.kl_weight * stats.kl;
+  }
+  double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats) {
+    return latent_gradients(batch, tasks, per_task, rng, stats, [] {});
   }
 
   /// Step 7: x~ = [o, mixture(b_r, psi_l(h))] with the updated psi_l, for the actor step.
@@ -376,6 +380,32 @@ class BisimBeliefLearner {
         weight * d_z.array() * eps_dyn_.middleCols(first, count).array() * S(0.5) *
         (S(0.5) * lv_l_.middleCols(first, count).array()).exp();
   }
+  // L_bisim on the fresh samples with the dynamics distance as a constant target (full
+  // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics.
+  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n) {
+    z_now_ = z_bisim_.leftCols(n);
+    z_next_ = z_bisim_.rightCols(n);
+    gather_partners<S>(z_now_, partner_, z_now_partner_);
+    gather_partners<S>(z_next_, partner_, z_next_partner_);
+    const Matrix<S>& g_o = dynamics_.encoded_state();
+    const Matrix<S>& g_next = dynamics_.encoded_next_state();
+    reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action);
+    reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action);
+    dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_);
+    dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_);
+    if (config_.inverse_dynamics) {
+      inverse_i_ = dynamics_.predict_inverse(g_o, z_now_, g_next, z_next_);
+      inverse_j_ = dynamics_.predict_inverse(g_o, z_now_partner_, g_next, z_next_partner_);
+    } else {
+      inverse_i_.setZero(dims_.act, n);
+      inverse_j_.setZero(dims_.act, n);
+    }
+    bisim_target<S>(reward_i_, reward_j_, mean_i_, std_i_, mean_j_, std_j_, inverse_i_, inverse_j_, config_.bisim_w2,
+                    distance_);
+    const double loss = double(bisim_loss<S>(z_now_, partner_, distance_, config_.bisim_form, d_z_bisim_));
+    d_z_bisim_ *= S(config_.bisim_weight);
+    return loss;
+  }
   void accumulate_bisim_gradient(Index n) {
     const Index k = layout_.latent;
     d_latent_.topLeftCorner(k, n) += d_z_bisim_;
@@ -397,6 +427,7 @@ class BisimBeliefLearner {
   Matrix<S> z_now_, z_next_, z_now_partner_, z_next_partner_, reward_i_, reward_j_, mean_i_, std_i_, mean_j_, std_j_;
   Matrix<S> inverse_i_, inverse_j_, distance_, d_z_bisim_, kl_, d_kl_, d_kl_mu_, d_kl_lv_, d_unused_mu_, d_unused_lv_;
   Matrix<S> mu_act_, lv_act_;
+  std::vector<Index> partner_;
 };
 
 }  // namespace simbelief

@@ -31,23 +31,30 @@ enum class BisimW2 {
   diagonal,       ///< the closed form sqrt(sum_f dmu_f^2 + dsigma_f^2) of diagonal Gaussians (D is 1 x N)
 };
 
-/// Partner index of each of the `tasks * per_task` rows (rows laid out task-major: n = m * per_task + k).
+/// Partner index of each of the `tasks * per_task` rows (rows laid out task-major: n = m * per_task + k),
+/// written to `partner` (whose capacity is kept, so repeated calls do not allocate).
 /// The reversal is an involution; with the random derangement a pair may appear once or twice.
-inline std::vector<Index> bisim_partners(Index tasks, Index per_task, BisimPairing pairing, Rng& rng) {
-  std::vector<Index> task_partner(static_cast<std::size_t>(tasks));
+inline void bisim_partners(Index tasks, Index per_task, BisimPairing pairing, Rng& rng, std::vector<Index>& partner) {
+  const std::size_t rows = static_cast<std::size_t>(tasks * per_task);
+  partner.resize(rows + static_cast<std::size_t>(tasks));
+  Index* task_partner = partner.data() + rows;  // the task-level permutation, in the tail
   if (pairing == BisimPairing::task_reversal || tasks < 2) {
-    for (Index m = 0; m < tasks; ++m) task_partner[std::size_t(m)] = tasks - 1 - m;
+    for (Index m = 0; m < tasks; ++m) task_partner[m] = tasks - 1 - m;
   } else {
     // Sattolo's algorithm: a uniformly random cyclic permutation, hence no fixed point.
-    for (Index m = 0; m < tasks; ++m) task_partner[std::size_t(m)] = m;
+    for (Index m = 0; m < tasks; ++m) task_partner[m] = m;
     for (Index i = tasks - 1; i > 0; --i) {
       const Index j = Index(uniform_index(rng, std::uint64_t(i)));
-      std::swap(task_partner[std::size_t(i)], task_partner[std::size_t(j)]);
+      std::swap(task_partner[i], task_partner[j]);
     }
   }
-  std::vector<Index> partner(static_cast<std::size_t>(tasks * per_task));
   for (Index m = 0; m < tasks; ++m)
-    for (Index k = 0; k < per_task; ++k) partner[std::size_t(m * per_task + k)] = task_partner[std::size_t(m)] * per_task + k;
+    for (Index k = 0; k < per_task; ++k) partner[std::size_t(m * per_task + k)] = task_partner[m] * per_task + k;
+  partner.resize(rows);
+}
+inline std::vector<Index> bisim_partners(Index tasks, Index per_task, BisimPairing pairing, Rng& rng) {
+  std::vector<Index> partner;
+  bisim_partners(tasks, per_task, pairing, rng, partner);
   return partner;
 }
 

@@ -170,6 +170,29 @@ void run_halves(double work, Half&& half) {
   }
 }
 
+/// Runs `side` on the bound lane (if it is idle) while `main` runs here, else side() then main():
+/// for two jobs that read shared inputs and write disjoint state, each with its own random stream,
+/// so that the order cannot change a bit of the result. Code inside `side` sees no lane (its
+/// products run whole); `main`'s products take the lane's half again once `side` is done.
+template <class Side, class Main>
+void run_beside(Side& side, Main&& main) {
+  WorkerLane* lane = current_lane();
+  if (lane == nullptr || !lane->try_claim()) {
+    side();
+    main();
+    return;
+  }
+  lane->post(side);
+  try {
+    main();
+  } catch (...) {
+    if (!lane->try_cancel()) lane->wait();
+    throw;
+  }
+  if (lane->try_cancel()) side();  // the lane never started it (busy machine): run it here
+  else lane->wait();
+}
+
 /// Where to cut n columns in two so that each side's blocked product is cut exactly as the whole
 /// would be (gemm.hpp blocks columns by 256): 0 when n is too small to cut.
 inline Eigen::Index column_cut(Eigen::Index n) noexcept {

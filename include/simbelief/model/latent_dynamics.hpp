@@ -117,10 +117,28 @@ class LatentDynamics {
   DynamicsStats loss_and_gradients(ConstMatrixRef<S> o, ConstMatrixRef<S> a, ConstMatrixRef<S> r,
                                    ConstMatrixRef<S> o_next, ConstMatrixRef<S> z, ConstMatrixRef<S> z_next) {
     check_shapes(o, a, r, o_next, z, z_next);
-    const Index n = o.cols(), F = state_dim_, K = latent_dim_, aug = config_.augmented_embedding;
-    // g once on [o, o'] (a module caches one forward); the inverse input [g(o), z, g(o'), z'] also
-    // holds s+ (top F + K rows) and s'+ (bottom F + K rows).
-    encode_pair(o, o_next, obs2_, g_o_, g_next_, true);
+    encode_states(o, o_next);
+    return loss_and_gradients_encoded(a, r, z, z_next);
+  }
+
+  /// The first part of loss_and_gradients: the training forward of g on [o, o'], after which
+  /// encoded_state() and encoded_next_state() hold g(o) and g(o'). Split off so that work which
+  /// needs only g(o), g(o') and the current parameters (the bisimulation targets, through the
+  /// predict paths, whose buffers are separate) can run on another thread beside the second part.
+  void encode_states(ConstMatrixRef<S> o, ConstMatrixRef<S> o_next) {
+    SIMBELIEF_ASSERT(o.cols() > 0 && o.rows() == obs_dim_ && o_next.rows() == obs_dim_ && o_next.cols() == o.cols(),
+                     "LatentDynamics::encode_states: o and o' must be d_o x N");
+    encode_pair(o, o_next, obs2_, g_o_, g_next_, true);  // g once on [o, o'] (a module caches one forward)
+  }
+
+  /// The rest of loss_and_gradients, on the rows of the last encode_states.
+  DynamicsStats loss_and_gradients_encoded(ConstMatrixRef<S> a, ConstMatrixRef<S> r, ConstMatrixRef<S> z,
+                                           ConstMatrixRef<S> z_next) {
+    const Index n = a.cols(), F = state_dim_, K = latent_dim_, aug = config_.augmented_embedding;
+    SIMBELIEF_ASSERT(g_o_.cols() == n && obs2_.cols() == 2 * n,
+                     "LatentDynamics::loss_and_gradients_encoded: call encode_states on these rows first");
+    check_shapes(obs2_.leftCols(n), a, r, obs2_.rightCols(n), z, z_next);
+    // The inverse input [g(o), z, g(o'), z'] also holds s+ (top F + K rows) and s'+ (bottom F + K rows).
     stack(g_o_, z, g_next_, z_next, inv_in_);
 
     // T_l and L_T. With c = 1/(N F), diff = mu - g(o'):

@@ -445,27 +445,21 @@ class MetaTrainer {
     agent_batch_.terminal = batch_.terminal;
     SACStats sac;
     const bool offset = config_.learner.belief.offset != OffsetMode::none;
-    // The critic step (SAC parameters) and the latent step (psi_l, g, T_l, R_l, I_l, offset net)
-    // read the same inputs and write disjoint state, so with 2 threads the critic step runs on the
-    // lane beside the latent step, whose products take the lane's half again once the critic is done.
-    // The latent step has its own random stream either way, so the results do not depend on it.
+    // The critic step (SAC parameters) and the latent step (psi_l, g, T_l, R_l, I_l) read the same
+    // inputs and write disjoint state, so with 2 threads the critic step (followed by the
+    // bisimulation targets) runs on the lane beside L_dyn (BisimBeliefLearner::latent_update). The
+    // latent step has its own random stream either way, so the results do not depend on it.
     Rng latent_rng(rng());
-    auto latent_work = [&] { stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng); };
-    if (config_.threads > 1 && !offset && batch_.size() >= config_.parallel_latent_min_rows && lane_->try_claim()) {
-      auto critic_work = [&] { agent_.update_critic(agent_batch_, rng, sac, false); };
-      lane_->post(critic_work);
-      try {
-        latent_work();
-      } catch (...) {
-        if (!lane_->try_cancel()) lane_->wait();
-        throw;
-      }
-      if (lane_->try_cancel()) critic_work();  // the lane never started (busy machine): run it here
-      else lane_->wait();
+    auto critic_work = [&] { agent_.update_critic(agent_batch_, rng, sac, false); };
+    if (offset) {  // the offset step needs the critic step's dL/dx first
+      agent_.update_critic(agent_batch_, rng, sac, true);
+      learner_.offset_critic_step(agent_.critic_obs_gradient());
+      stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng);
+    } else if (config_.threads > 1 && batch_.size() >= config_.parallel_latent_min_rows) {
+      stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng, critic_work);
     } else {
-      agent_.update_critic(agent_batch_, rng, sac, offset);
-      if (offset) learner_.offset_critic_step(agent_.critic_obs_gradient());
-      latent_work();
+      critic_work();
+      stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng);
     }
     learner_.rebuild_actor_input(batch_, agent_batch_.obs);
     agent_.update_actor(agent_batch_.obs, rng, sac);
