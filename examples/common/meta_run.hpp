@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 namespace example {
@@ -447,6 +448,17 @@ void export_policy(const Trainer& trainer, const std::string& file) {
               name.c_str());
 }
 
+/// The process's peak resident set size so far (getrusage: kilobytes on Linux, bytes on macOS).
+inline long long peak_rss_bytes() {
+  rusage usage{};
+  if (::getrusage(RUSAGE_SELF, &usage) != 0) return -1;
+#if defined(__APPLE__)
+  return static_cast<long long>(usage.ru_maxrss);
+#else
+  return static_cast<long long>(usage.ru_maxrss) * 1024;
+#endif
+}
+
 /// Trains, evaluates every `eval_every` iterations (and at the end), prints one progress line per
 /// evaluation and writes eval.csv, metrics.jsonl, summary.json (and dumps/) as it goes, so a
 /// killed run keeps its results; checkpoints every `checkpoint_every` iterations.
@@ -578,6 +590,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     num("elbo_kl", st.elbo_mean.kl);
     num("elbo", st.elbo_mean.total);
     m["finite"] = st.finite;
+    m["peak_rss_bytes"] = peak_rss_bytes();
     metrics += m.dump() + "\n";
   };
   const bool terminal = ::isatty(::fileno(stdout)) != 0;

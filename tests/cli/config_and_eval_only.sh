@@ -27,7 +27,7 @@ args=(--preset fast --seed 5 --iterations 2 --eval-every 1 --rl-updates 20 --vae
 "$bin" "${args[@]}" --out "$dir/a" > "$dir/a.log"
 "$bin" --config "$dir/a/config.json" --out "$dir/b" > "$dir/b.log"
 # metrics.jsonl: one line per iteration (block of updates) with every loss, gradient norm, and the
-# finiteness flag; *_max is at least the block mean. Not a terminal: plain lines, no live line.
+# finiteness flag; *_max is at least the block mean; the peak RSS is a plausible, non-decreasing byte count. Not a terminal: plain lines, no live line.
 check "metrics.jsonl: one block per iteration with every statistic" 'python3 - "$dir/a/metrics.jsonl" <<"PY"
 import json, sys
 lines = [json.loads(l) for l in open(sys.argv[1])]
@@ -38,7 +38,8 @@ ok = [l["iteration"] for l in lines] == [1, 2] and all(
     l["finite"] is True and l["rl_updates"] == 20 and l["vae_updates"] == 2
     and all(isinstance(l[k], float) for k in keys)
     and all(l[k + "_max"] >= l[k] for k in ["critic_grad_norm", "policy_grad_norm", "latent_grad_norm"])
-    for l in lines)
+    and isinstance(l["peak_rss_bytes"], int) and l["peak_rss_bytes"] > 1000000
+    for l in lines) and lines[1]["peak_rss_bytes"] >= lines[0]["peak_rss_bytes"]
 sys.exit(not ok)
 PY'
 check "not a terminal: no live progress line" '! grep -q $'"'"'\r'"'"' "$dir/a.log" && grep -q "iter" "$dir/a.log"'
