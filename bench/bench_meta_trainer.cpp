@@ -8,6 +8,9 @@
 
 #include "peak.hpp"
 
+#include <utility>
+#include <vector>
+
 namespace sb = simbelief;
 using Trainer = sb::MetaTrainer<sb::PointRobotTasks>;
 
@@ -33,6 +36,40 @@ Trainer::Config reference_config() {
   return c;
 }
 
+// Dense-product FLOPs of one RL update on n rows at the reference point sizes (d_o 3, d_a 2, K 10,
+// H 128), by the rule of the spec's performance model: a layer in -> out costs 2 n in out for its
+// forward, the same for its weight gradient and the same for its input gradient, which is skipped
+// where nothing needs it (the first layer of psi_l, g, the policy and the critics in the critic
+// step). Elementwise work, norms, sampling and Adam are not counted.
+using Layers = std::vector<std::pair<double, double>>;  // (in, out) of each dense layer
+double forward_flops(const Layers& net, double n) {
+  double f = 0;
+  for (const auto& [in, out] : net) f += 2 * n * in * out;
+  return f;
+}
+double first_layer_flops(const Layers& net, double n) { return 2 * n * net.front().first * net.front().second; }
+double rl_update_flops(double n) {
+  const double d_a = 2, K = 10;
+  const Layers policy{{23, 128}, {128, 128}, {128, 2 * d_a}}, critic{{25, 128}, {128, 128}, {128, 1}};
+  const Layers psi_l{{128, 64}, {64, 64}, {64, 2 * K}}, g{{3, 64}, {64, 64}, {64, 50}};
+  const Layers transition{{60, 32}, {32, 64}, {64, 32}, {32, 100}}, reward{{60, 32}, {32, 64}, {64, 32}, {32, 1}};
+  const Layers inverse{{120, 64}, {64, 64}, {64, d_a}};
+  auto train = [&](const Layers& net, double rows, bool first_input_grad) {  // forward, weight and input gradients
+    return 3 * forward_flops(net, rows) - (first_input_grad ? 0 : first_layer_flops(net, rows));
+  };
+  const double inputs = forward_flops(psi_l, 2 * n);  // psi_l on [h, h']
+  const double critic_step = forward_flops(policy, n) + 2 * forward_flops(critic, n) + 2 * train(critic, n, false);
+  const double dynamics = train(g, 2 * n, false) + train(transition, n, true) + train(reward, n, true) +
+                          train(inverse, n, true);
+  const double bisim_targets = 2 * (forward_flops(transition, n) + forward_flops(reward, n) + forward_flops(inverse, n));
+  const double psi_l_backward = 2 * forward_flops(psi_l, 2 * n) - first_layer_flops(psi_l, 2 * n);
+  const double rebuild = forward_flops(psi_l, n);
+  // Actor: critics frozen (input gradients only; the first layer only for the action rows).
+  const double frozen_critic = forward_flops(critic, n) - first_layer_flops(critic, n) + 2 * n * 128 * d_a;
+  const double actor_step = train(policy, n, false) + 2 * forward_flops(critic, n) + 2 * frozen_critic;
+  return inputs + critic_step + dynamics + bisim_targets + psi_l_backward + rebuild + actor_step;
+}
+
 Trainer make_trainer(Trainer::Config c, sb::Rng& rng) {
   sb::PointRobotTasks tasks({.num_tasks = 100, .num_train = 80, .num_eval = 20}, rng);
   return Trainer(tasks, std::move(c), rng);
@@ -50,6 +87,8 @@ static void BM_RLUpdate(benchmark::State& state) {
   for (int i = 0; i < 3; ++i) trainer.rl_update_once(rng);
   for (auto _ : state) benchmark::DoNotOptimize(trainer.rl_update_once(rng));
   state.counters["updates_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  sb::bench::set_flop_counters(state, rl_update_flops(double(state.range(0))));  // peak: one core
+  state.counters["gflop_per_update"] = rl_update_flops(double(state.range(0))) * 1e-9;
 }
 BENCHMARK(BM_RLUpdate)->Args({4096, 1})->Args({4096, 2})->Args({1024, 1})->Args({1024, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -72,6 +111,8 @@ static void BM_ReferenceIteration(benchmark::State& state) {
   state.counters["collection_s"] = s.collection_seconds;
   state.counters["rl_updates_s"] = s.rl_seconds;
   state.counters["vae_updates_s"] = s.vae_seconds;
+  // The RL updates' dense products against the 1-core peak (0.5 would be both cores at peak).
+  state.counters["rl_fraction_of_peak"] = rl_update_flops(4096) * 1000 / s.rl_seconds / sb::bench::measured_peak_flops();
 }
 BENCHMARK(BM_ReferenceIteration)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 

@@ -604,6 +604,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     rl += st.rl_seconds;
     vae += st.vae_seconds;
     append_metrics(st);
+    sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);  // a killed run keeps every finished iteration
     if (!st.finite) std::printf("warning: non-finite values in iteration %ld\n", long(st.iteration));
     if (terminal) {  // a live line, overwritten in place; evaluations print their own lines
       const double secs = elapsed(), per = secs / double(std::max<long>(1, long(trainer.iteration())));
@@ -639,7 +640,6 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
         sb::write_file_atomically(fs::path(out) / "dumps" / name, dump.text());
       }
       sb::write_file_atomically(fs::path(out) / "eval.csv", csv);
-      sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);
       std::printf("iter %5ld | steps %9ld | %7.1f s | success train %.2f eval %.2f | return/ep eval", it, steps, secs,
                   last_train.success, last_eval.success);
       for (double v : last_eval.episode_returns) std::printf(" %.2f", v);

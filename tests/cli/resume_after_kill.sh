@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Exact resume: a run killed with SIGKILL at a random moment after its first checkpoint and then
 # resumed ends with the same eval.csv (wall-clock column aside) and bitwise the same training state
-# as an uninterrupted run with the same seed and threads. Usage: resume_after_kill.sh EXAMPLE_BINARY
+# (and metrics.jsonl statistics) as an uninterrupted run with the same seed and threads. Usage: resume_after_kill.sh EXAMPLE_BINARY
 set -euo pipefail
 bin="$1"
 dir=$(mktemp -d)
@@ -27,6 +27,17 @@ strip_wall() { cut -d, -f1,2,4- "$1"; }
 if ! diff <(strip_wall "$dir/full/eval.csv") <(strip_wall "$dir/killed/eval.csv"); then
   echo "FAIL: eval.csv differs after resume"; exit 1
 fi
+# metrics.jsonl (rewritten after every iteration) ends with iterations 1..4 once each and the same
+# statistics as the uninterrupted run; only the timings and the peak RSS may differ.
+stats() { python3 -c 'import json, sys
+for l in open(sys.argv[1]):
+    j = json.loads(l)
+    print({k: v for k, v in j.items() if not k.startswith("seconds_") and k != "peak_rss_bytes"})' "$1"; }
+if ! diff <(stats "$dir/full/metrics.jsonl") <(stats "$dir/killed/metrics.jsonl"); then
+  echo "FAIL: metrics.jsonl differs after resume"; exit 1
+fi
+[ "$(python3 -c 'import json, sys; print([json.loads(l)["iteration"] for l in open(sys.argv[1])])' "$dir/killed/metrics.jsonl")" = "[1, 2, 3, 4]" ] ||
+  { echo "FAIL: metrics.jsonl iterations after resume"; exit 1; }
 full=$("$bin" --checkpoint-digest "$dir/full")
 resumed=$("$bin" --checkpoint-digest "$dir/killed")
 echo "uninterrupted: $full; resumed: $resumed"
