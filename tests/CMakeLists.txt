@@ -82,6 +82,10 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(plots sweep PROPERTIES TIMEOUT 600)
+  # Label "slow" (skipped by the test preset and CI): the fast preset's full seed-1 run must reach
+  # the acceptance success of docs/results.md.
+  add_test(NAME fast_preset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fast_preset.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(fast_preset PROPERTIES LABELS slow TIMEOUT 2400)
 endif()
 
 # MuJoCo task suites (only with -DSIMBELIEF_WITH_MUJOCO=ON): their own runner, ctest label "mujoco",
