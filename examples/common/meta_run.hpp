@@ -547,9 +547,13 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     // "config": the run's config.json (a resume rebuilds the trainer from it); "trainer": the
     // complete training state (identical for equal runs); "results": the log and timings, which
     // differ in their wall-clock fields.
-    sb::write_file_atomically(checkpoint_path(out), sb::encode_checkpoint({{"config", config_text},
-                                                                           {"trainer", state.str()},
-                                                                           {"results", log.str()}}));
+    // Streamed to the file from the moved-out payloads: no encoded copy of a state that holds every
+    // replay buffer (the peak memory of a checkpoint is the payload once, not four times).
+    std::vector<std::pair<std::string, std::string>> sections;
+    sections.emplace_back("config", config_text);
+    sections.emplace_back("trainer", std::move(state).str());
+    sections.emplace_back("results", std::move(log).str());
+    sb::write_checkpoint_atomically(checkpoint_path(out), sections);
   };
   // One JSON line of training statistics per iteration, i.e. per block of updates: each loss and
   // gradient norm is the mean over the block's updates, *_max the largest gradient norm in it.

@@ -363,6 +363,17 @@ TEST_CASE("checkpoint files: atomic write keeps the last good file; every corrup
   CHECK_THROWS_AS(sb::write_file_atomically(file, sb::encode_checkpoint({{"a", "second"}})), sb::SerializationError);
   CHECK(sb::read_file(file) == good);
   fs::remove_all(dir / "state.ckpt.tmp");
+  // The streamed writer gives the encoded bytes (without building them), and fails the same way.
+  const fs::path streamed = dir / "streamed.ckpt";
+  sb::write_checkpoint_atomically(streamed, {{"a", "first payload"}, {"b", std::string(1000, 'x')}});
+  CHECK(sb::read_file(streamed) == good);
+  fs::create_directories(dir / "streamed.ckpt.tmp");
+  CHECK_THROWS_AS(sb::write_checkpoint_atomically(streamed, {{"a", "second"}}), sb::SerializationError);
+  CHECK(sb::read_file(streamed) == good);
+  fs::remove_all(dir / "streamed.ckpt.tmp");
+  // FNV-1a 64: the published value of "a"; the two-part form equals the hash of the concatenation.
+  CHECK(sb::fnv1a64(std::string("a")) == 0xaf63dc4c8601ec8cULL);
+  CHECK(sb::fnv1a64(std::string("trainer"), std::string("payload")) == sb::fnv1a64(std::string("trainerpayload")));
   // Every single-byte truncation and a flipped byte in each region are rejected.
   for (std::size_t cut = 0; cut < good.size(); cut += 97)
     CHECK_THROWS_AS(sb::decode_checkpoint(good.substr(0, cut), "cut"), sb::SerializationError);

@@ -11,12 +11,14 @@
 #pragma once
 #include <simbelief/core/error.hpp>
 
+#include <concepts>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -29,32 +31,41 @@ namespace simbelief {
 inline constexpr std::uint32_t checkpoint_format_version = 1;
 
 /// 64-bit FNV-1a of a byte string (detects corruption; not a cryptographic hash).
-inline std::uint64_t fnv1a64(const std::string& bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
+inline std::uint64_t fnv1a64(const std::string& bytes, std::uint64_t h = 0xcbf29ce484222325ULL) {
   for (unsigned char c : bytes) {
     h ^= c;
     h *= 0x100000001b3ULL;
   }
   return h;
 }
+/// FNV-1a of name + payload without building the concatenation (payloads can be gigabytes).
+inline std::uint64_t fnv1a64(const std::string& name, const std::string& payload) {
+  return fnv1a64(payload, fnv1a64(name));
+}
 
-/// Serialises named sections into the checkpoint byte format.
-inline std::string encode_checkpoint(const std::vector<std::pair<std::string, std::string>>& sections) {
-  std::string out = "SIMBCKPT";
-  auto put = [&out](const void* p, std::size_t n) { out.append(static_cast<const char*>(p), n); };
+/// Writes named sections in the checkpoint byte format to `os`.
+inline void write_checkpoint(std::ostream& os, const std::vector<std::pair<std::string, std::string>>& sections) {
+  auto put = [&os](const void* p, std::size_t n) { os.write(static_cast<const char*>(p), std::streamsize(n)); };
   const std::uint32_t version = checkpoint_format_version, count = std::uint32_t(sections.size());
+  put("SIMBCKPT", 8);
   put(&version, 4);
   put(&count, 4);
   for (const auto& [name, payload] : sections) {
     const std::uint32_t len = std::uint32_t(name.size());
-    const std::uint64_t size = payload.size(), sum = fnv1a64(name + payload);
+    const std::uint64_t size = payload.size(), sum = fnv1a64(name, payload);
     put(&len, 4);
-    out += name;
+    put(name.data(), name.size());
     put(&size, 8);
     put(&sum, 8);
-    out += payload;
+    put(payload.data(), payload.size());
   }
-  return out;
+}
+
+/// Serialises named sections into the checkpoint byte format.
+inline std::string encode_checkpoint(const std::vector<std::pair<std::string, std::string>>& sections) {
+  std::ostringstream os;
+  write_checkpoint(os, sections);
+  return std::move(os).str();
 }
 
 /// Parses and verifies checkpoint bytes; `what` names the source in errors.
@@ -90,24 +101,27 @@ inline std::map<std::string, std::string> decode_checkpoint(const std::string& b
     if (size > bytes.size() - pos) fail("section '" + name + "' is truncated");
     std::string payload = bytes.substr(pos, std::size_t(size));
     pos += std::size_t(size);
-    if (fnv1a64(name + payload) != sum) fail("section '" + name + "' fails its checksum (corrupt file)");
+    if (fnv1a64(name, payload) != sum) fail("section '" + name + "' fails its checksum (corrupt file)");
     sections.emplace(std::move(name), std::move(payload));
   }
   if (pos != bytes.size()) fail("trailing bytes after the last section");
   return sections;
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder is written, flushed and
-/// fsync'ed, then renamed over `path`. On any failure `path` is left as it was.
+/// Writes a file atomically: `write(os)` fills a temporary file in the same folder, which is
+/// flushed and fsync'ed, then renamed over `path`. On any failure `path` is left as it was.
 /// @throws SerializationError naming the file on failure.
-inline void write_file_atomically(const std::filesystem::path& path, const std::string& bytes) {
+template <class Writer>
+  requires std::invocable<Writer&, std::ostream&>
+void write_file_atomically(const std::filesystem::path& path, Writer&& write) {
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
     if (!os) throw SerializationError("cannot open " + tmp.string() + " for writing");
-    os.write(bytes.data(), std::streamsize(bytes.size()));
+    write(static_cast<std::ostream&>(os));
     os.flush();
     if (!os) {
+      os.close();
       std::error_code ignored;
       std::filesystem::remove(tmp, ignored);
       throw SerializationError("writing " + tmp.string() + " failed (disk full?)");
@@ -122,6 +136,15 @@ inline void write_file_atomically(const std::filesystem::path& path, const std::
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) throw SerializationError("renaming " + tmp.string() + " to " + path.string() + " failed: " + ec.message());
+}
+/// Writes `bytes` to `path` atomically (see above).
+inline void write_file_atomically(const std::filesystem::path& path, const std::string& bytes) {
+  write_file_atomically(path, [&bytes](std::ostream& os) { os.write(bytes.data(), std::streamsize(bytes.size())); });
+}
+/// Writes a checkpoint file atomically, streaming the sections (no encoded copy in memory).
+inline void write_checkpoint_atomically(const std::filesystem::path& path,
+                                        const std::vector<std::pair<std::string, std::string>>& sections) {
+  write_file_atomically(path, [&sections](std::ostream& os) { write_checkpoint(os, sections); });
 }
 
 /// Reads a whole file. @throws SerializationError naming the file when it cannot be read.
