@@ -87,8 +87,9 @@ static void BM_RLUpdate(benchmark::State& state) {
   for (int i = 0; i < 3; ++i) trainer.rl_update_once(rng);
   for (auto _ : state) benchmark::DoNotOptimize(trainer.rl_update_once(rng));
   state.counters["updates_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
-  sb::bench::set_flop_counters(state, rl_update_flops(double(state.range(0))));  // peak: one core
-  state.counters["gflop_per_update"] = rl_update_flops(double(state.range(0))) * 1e-9;
+  const double flops = rl_update_flops(double(state.range(0)));
+  sb::bench::set_flop_counters(state, flops);  // peak: one core
+  state.counters["gflop_per_update"] = flops * 1e-9;
 }
 BENCHMARK(BM_RLUpdate)->Args({4096, 1})->Args({4096, 2})->Args({1024, 1})->Args({1024, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -148,28 +148,6 @@ class LaneScope {
 /// Work (multiply-adds) below which a product half is not worth a hand-over to the lane.
 inline constexpr double lane_min_work = double(1 << 18);
 
-/// Runs half(0) and half(1), side by side when a lane is bound and idle and `work` is large enough,
-/// else one after the other. The halves must write disjoint data.
-template <class Half>
-void run_halves(double work, Half&& half) {
-  WorkerLane* lane = current_lane();
-  if (lane != nullptr && work >= 2 * lane_min_work && lane->try_claim()) {
-    auto second = [&] { half(1); };
-    lane->post(second);
-    try {
-      half(0);
-    } catch (...) {
-      if (!lane->try_cancel()) lane->wait();
-      throw;
-    }
-    if (lane->try_cancel()) half(1);  // the lane never got to it: do it here rather than wait
-    else lane->wait();
-  } else {
-    half(0);
-    half(1);
-  }
-}
-
 /// Runs `side` on the bound lane (if it is idle) while `main` runs here, else side() then main():
 /// for two jobs that read shared inputs and write disjoint state, each with its own random stream,
 /// so that the order cannot change a bit of the result. Code inside `side` sees no lane (its
@@ -191,6 +169,19 @@ void run_beside(Side& side, Main&& main) {
   }
   if (lane->try_cancel()) side();  // the lane never started it (busy machine): run it here
   else lane->wait();
+}
+
+/// Runs half(0) and half(1), side by side when a lane is bound and idle and `work` is large enough,
+/// else one after the other. The halves must write disjoint data.
+template <class Half>
+void run_halves(double work, Half&& half) {
+  if (current_lane() == nullptr || work < 2 * lane_min_work) {
+    half(0);
+    half(1);
+    return;
+  }
+  auto second = [&] { half(1); };
+  run_beside(second, [&] { half(0); });
 }
 
 /// Where to cut n columns in two so that each side's blocked product is cut exactly as the whole
