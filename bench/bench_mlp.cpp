@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 // MLP forward + backward (with parameter gradients) at 4096 rows for the point-robot policy shape
-// 23->128->128->2 and the cheetah critic-like shape 41->128->128->128->6.
+// 23->128->128->2 and the cheetah critic-like shape 41->128->128->128->6; and the three products of
+// one dense layer (forward, weight gradient, input gradient) through detail::gemm_accumulate (our
+// own AVX-512 kernel where the build has it) beside Eigen's product on the same operands.
+#include <simbelief/detail/gemm.hpp>
 #include <simbelief/nn/mlp.hpp>
 
 #include "peak.hpp"
@@ -29,5 +32,45 @@ static void BM_MLPForwardBackwardPoint(benchmark::State& state) { run_mlp(state,
 static void BM_MLPForwardBackwardCheetah(benchmark::State& state) { run_mlp(state, 41, {128, 128, 128}, 6); }
 BENCHMARK(BM_MLPForwardBackwardPoint)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MLPForwardBackwardCheetah)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Args: out, in, rows, product (0 forward Y += W X, 1 weight gradient dW += dZ X^T, 2 input gradient
+// dX = W^T dZ), peer (0 gemm_accumulate, 1 Eigen's `noalias() +=` product, no blocking).
+static void BM_LayerProduct(benchmark::State& state) {
+  const sb::Index out = state.range(0), in = state.range(1), rows = state.range(2);
+  const int product = int(state.range(3));
+  const bool eigen = state.range(4) == 1;
+  sb::Rng rng(2);
+  sb::Matrix<float> w(out, in), x(in, rows), dz(out, rows);
+  sb::fill_standard_normal(w, rng);
+  sb::fill_standard_normal(x, rng);
+  sb::fill_standard_normal(dz, rng);
+  sb::Matrix<float> y = sb::Matrix<float>::Zero(out, rows), dw = sb::Matrix<float>::Zero(out, in),
+                    dx = sb::Matrix<float>::Zero(in, rows);
+  for (auto _ : state) {
+    if (product == 0) {
+      if (eigen) y.noalias() += w * x;
+      else sb::detail::gemm_accumulate(y, w, x);
+      benchmark::DoNotOptimize(y.data());
+    } else if (product == 1) {
+      if (eigen) dw.noalias() += dz * x.transpose();
+      else sb::detail::gemm_accumulate(dw, dz, x.transpose());
+      benchmark::DoNotOptimize(dw.data());
+    } else {
+      if (eigen) dx.noalias() = w.transpose() * dz;
+      else sb::detail::gemm_assign(dx, w.transpose(), dz);
+      benchmark::DoNotOptimize(dx.data());
+    }
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel(eigen ? "eigen" : "gemm_accumulate");
+  sb::bench::set_flop_counters(state, 2.0 * double(out) * double(in) * double(rows));
+}
+static void layer_shapes(benchmark::internal::Benchmark* b) {
+  // The 128-wide critic/policy layers, a first layer, the 64/50-wide latent-model layers, a narrow head.
+  for (const auto& [out, in] : std::vector<std::pair<int, int>>{{128, 128}, {128, 25}, {64, 50}, {20, 64}, {4, 128}})
+    for (int product = 0; product < 3; ++product)
+      for (int peer = 0; peer < 2; ++peer) b->Args({out, in, 4096, product, peer});
+}
+BENCHMARK(BM_LayerProduct)->Apply(layer_shapes)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 BENCHMARK_MAIN();

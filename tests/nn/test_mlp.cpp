@@ -6,6 +6,8 @@
 #include <simbelief/nn/parameters.hpp>
 #include <simbelief/detail/lanes.hpp>
 
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 #include <tuple>
@@ -284,4 +286,68 @@ TEST_CASE("WorkerLane: runs, takes back unstarted jobs, and reports what a job t
   while (!lane.try_claim()) std::this_thread::yield();
   lane.post(bad);
   CHECK_THROWS_WITH(lane.wait(), "job failed");
+}
+
+TEST_CASE("gemm_accumulate: float products of every operand layout against double, and a batch column's bits alone") {
+  // The float path runs our own AVX-512 kernel where the build has AVX-512F and m >= 4 (Eigen's GEMM
+  // elsewhere); both must agree with a double product. Our kernel must also give the same bits for
+  // every operand layout, and every column the bits of the one-column path (the rounding the
+  // exported policy mirrors) at any width, including the row and column tails.
+  sb::Rng rng(21);
+  int checked = 0;
+  for (sb::Index m : {1, 3, 4, 10, 16, 17, 31, 32, 33, 50, 128})
+    for (sb::Index k : {1, 7, 64, 255, 256, 257, 600})
+      for (sb::Index n : {2, 11, 12, 13, 40}) {
+        CAPTURE(m);
+        CAPTURE(k);
+        CAPTURE(n);
+        sb::Matrix<float> a(m, k), b(k, n), c0(m, n);
+        sb::fill_standard_normal(a, rng);
+        sb::fill_standard_normal(b, rng);
+        sb::fill_standard_normal(c0, rng);
+        const sb::Matrix<float> a_t = a.transpose(), b_t = b.transpose();
+        const Eigen::MatrixXd exact = c0.cast<double>() + a.cast<double>() * b.cast<double>();
+        const double tolerance = 1e-5 * double(k + 1) * (1.0 + exact.cwiseAbs().maxCoeff());
+        // Plain, transposed-A (packed), transposed-B (row-major broadcasts) and blocks of bigger matrices.
+        sb::Matrix<float> plain = c0, lhs_t = c0, rhs_t = c0, blocks = c0;
+        sb::detail::gemm_accumulate(plain, a, b);
+        sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b);
+        sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose());
+        sb::Matrix<float> big_a = sb::Matrix<float>::Zero(m + 5, k + 3), big_b = sb::Matrix<float>::Zero(k + 2, n + 4),
+                          big_c = sb::Matrix<float>::Zero(m + 6, n + 1);
+        big_a.block(2, 1, m, k) = a;
+        big_b.block(1, 3, k, n) = b;
+        big_c.block(3, 1, m, n) = c0;
+        auto c_block = big_c.block(3, 1, m, n);
+        sb::detail::gemm_accumulate(c_block, big_a.block(2, 1, m, k), big_b.block(1, 3, k, n));
+        blocks = c_block;
+        CHECK((plain.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
+        CHECK((lhs_t.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
+        CHECK((rhs_t.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
+        CHECK((blocks.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
+        CHECK(big_c.topRows(3).isZero(0));  // nothing written outside the destination block
+        CHECK(big_c.bottomRows(3).isZero(0));
+        CHECK(big_c.col(0).isZero(0));
+#if defined(SIMBELIEF_DETAIL_OWN_GEMM)
+        if (m >= 4) {  // our kernel: one rounding per element, whatever the layout or the width
+          CHECK(lhs_t == plain);
+          CHECK(rhs_t == plain);
+          CHECK(blocks == plain);
+          for (sb::Index j = 0; j < n; ++j) {
+            sb::Vector<float> column = c0.col(j);
+            sb::detail::gemm_accumulate(column, a, b.col(j));
+            CHECK(column == plain.col(j));
+          }
+        }
+#endif
+        // gemm_assign: the bits of a zero-filled destination plus the product (the sign of zero too),
+        // whatever the destination held before.
+        sb::Matrix<float> assigned = sb::Matrix<float>::Constant(m, n, std::numeric_limits<float>::quiet_NaN());
+        sb::Matrix<float> zero_plus = sb::Matrix<float>::Zero(m, n);
+        sb::detail::gemm_assign(assigned, a, b);
+        sb::detail::gemm_accumulate(zero_plus, a, b);
+        CHECK(std::memcmp(assigned.data(), zero_plus.data(), sizeof(float) * std::size_t(m * n)) == 0);
+        ++checked;
+      }
+  CHECK(checked == 11 * 7 * 5);
 }
