@@ -37,6 +37,10 @@ inline S fused_multiply_add(S a, S b, S c) {
   else return a * b + c;
 }
 
+/// Depth (along k) of the blocks whose sums are rounded into the destination: shared by the
+/// one-column path and our own kernel, which must round alike (and by the exported policy's loop).
+inline constexpr Index product_depth = 256;
+
 #if defined(SIMBELIEF_DETAIL_OWN_GEMM)
 /// Float products on AVX-512: C(m x n, column-major) += A(m x k) * B(k x n).
 ///
@@ -52,7 +56,7 @@ inline S fused_multiply_add(S a, S b, S c) {
 /// order of p, then c_ij += acc -- exactly the one-column order of gemm_accumulate, so a batch
 /// column gives the bits of the same column computed alone, at any width.
 namespace own_gemm {
-inline constexpr Index depth = 256;  // = the one-column path's block depth (same rounding)
+inline constexpr Index depth = product_depth;  // the one-column path's depth: same rounding
 inline constexpr Index block_cols = 12;
 inline constexpr Index prefetch_distance = 24;  // steps along k (measured best of 8, 16, 24, 32)
 
@@ -221,7 +225,7 @@ void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& 
     // the per-element order of our own kernel, so a single column gives the bits of a batch column at
     // any width where that kernel runs (and at widths a multiple of 128 with Eigen's). The exported
     // policy (export/policy_export.hpp) mirrors it.
-    constexpr Index depth = 256;
+    constexpr Index depth = product_depth;
     Eigen::Matrix<S, Eigen::Dynamic, 1, 0, 4096, 1> acc;  // on the stack for up to 4096 rows
     for (Index i0 = 0; i0 < m; i0 += 4096) {
       const Index rows = std::min<Index>(4096, m - i0);
