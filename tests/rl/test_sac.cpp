@@ -13,6 +13,8 @@
 #include <chrono>
 #include <cstdio>
 #include <sstream>
+#include <tuple>
+#include <vector>
 
 #include "support/allocation_counter.hpp"
 #include "support/gradcheck.hpp"
@@ -183,6 +185,41 @@ TEST_CASE("SAC: structural smoke test on a 3-obs / 4-action toy, gradient clamp,
   // Non-finite data is reported in the stats, never thrown.
   batch.reward(0, 0) = std::numeric_limits<float>::quiet_NaN();
   CHECK_FALSE(agent.update(batch, rng).finite);
+}
+
+TEST_CASE("SAC: the twin critics side by side on a second lane change no bit (512 rows)") {
+  // From TwinCritic's parallel_min_columns the two critics run beside each other where a lane is
+  // bound (detail/lanes.hpp); the critic and actor steps must give the same bits as without one, and
+  // allocate nothing on this thread after warm-up.
+  auto run = [](bool with_lane) {
+    sb::Rng rng(31);
+    auto config = small_config<float>();
+    config.grad_clip_value = 18;
+    AgentT<float> agent({.obs = 5, .act = 2}, config, rng);
+    const sb::Batch<float> batch = random_batch<float>(5, 2, 512, rng);
+    sb::detail::WorkerLane lane;
+    sb::detail::LaneScope scope(with_lane ? &lane : nullptr);
+    std::vector<double> losses;
+    for (int update = 0; update < 3; ++update) {
+      sb::test::AllocationScope allocations;
+      const sb::SACStats s = agent.update(batch, rng);
+      if (update > 0) CHECK(allocations.count() == 0);
+      losses.push_back(s.q_loss);
+      losses.push_back(s.policy_loss);
+    }
+    agent.critic().forward(batch.obs, batch.action);
+    const sb::Matrix<float> d_action = agent.critic().backward_action(sb::Matrix<float>::Ones(2, 512));
+    return std::make_tuple(losses, agent.policy().parameters(), agent.critic().parameters(0),
+                           agent.critic().parameters(1), agent.critic().target_parameters(1), d_action);
+  };
+  const auto with_lane = run(true);
+  const auto plain = run(false);
+  CHECK(std::get<0>(with_lane) == std::get<0>(plain));
+  CHECK(std::get<1>(with_lane) == std::get<1>(plain));
+  CHECK(std::get<2>(with_lane) == std::get<2>(plain));
+  CHECK(std::get<3>(with_lane) == std::get<3>(plain));
+  CHECK(std::get<4>(with_lane) == std::get<4>(plain));
+  CHECK(std::get<5>(with_lane) == std::get<5>(plain));
 }
 
 TEST_CASE("SAC: serialized state resumes bit-identically") {

@@ -173,8 +173,9 @@ class BisimBeliefLearner {
   /// Steps 4-6: L_dyn, L_bisim and L_KL on the rows of the last build_agent_inputs, laid out
   /// task-major (`tasks` blocks of `per_task` rows) for the pairing, one summed step with psi_l and
   /// g clipped; then L_off. `side` is other work that writes disjoint state (the trainer passes the
-  /// critic step): with a lane bound (detail/lanes.hpp) it runs on the second core, followed there
-  /// by the bisimulation targets, beside the rest of L_dyn; without one it simply runs first.
+  /// critic step): with a lane bound (detail/lanes.hpp) it runs on the second core from the start,
+  /// followed there by the bisimulation targets, beside the random draws and L_dyn; without one it
+  /// runs after the draws and g(o), g(o') (the order cannot change a bit).
   template <class Side>
   LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side) {
     LatentStats stats;
@@ -218,29 +219,32 @@ class BisimBeliefLearner {
     const auto next_obs = batch.next_obs.topRows(dims_.obs);
     const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
     const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
-    // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn, fresh
-    // samples for L_bisim, then the pairing.
-    sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_dyn_, z_dyn_);
-    sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_bisim_, z_bisim_);
-    bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
-    dynamics_.zero_grad();
-    dynamics_.encode_states(obs, next_obs);
-    // The bisimulation targets need only g(o), g(o') and the dynamics' parameters before the step
-    // (the predict paths, with their own buffers), so they run beside the rest of L_dyn; the
-    // gradients are summed afterwards in one fixed order.
-    auto side_then_bisim = [&] {
-      side();
-      stats.bisim = bisim_loss_and_sample_gradient(batch, n);
-    };
+    // The side job (the trainer's critic step) needs nothing from here, so with a lane bound it
+    // starts at once, beside the draws and g(o), g(o'); the bisimulation targets then follow it on
+    // the lane (they need g(o), g(o') and the dynamics' parameters before the step, through the
+    // predict paths with their own buffers) beside the rest of L_dyn. The gradients are summed
+    // afterwards in one fixed order.
     DynamicsStats dyn;
-    detail::run_beside(side_then_bisim, [&] {
-      dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n), z_dyn_.rightCols(n));
-      // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
-      kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
-      d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
-      kl_diagonal_gaussian_backward<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_, d_kl_lv_,
-                                       d_unused_mu_, d_unused_lv_);
-    });
+    detail::run_beside_gated(
+        side, [&] { stats.bisim = bisim_loss_and_sample_gradient(batch, n); },
+        [&] {
+          // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn,
+          // fresh samples for L_bisim, then the pairing.
+          sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_dyn_, z_dyn_);
+          sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_bisim_, z_bisim_);
+          bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
+          dynamics_.zero_grad();
+          dynamics_.encode_states(obs, next_obs);
+        },
+        [&] {
+          dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n),
+                                                     z_dyn_.rightCols(n));
+          // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
+          kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
+          d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
+          kl_diagonal_gaussian_backward<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_,
+                                           d_kl_lv_, d_unused_mu_, d_unused_lv_);
+        });
     stats.transition = dyn.transition;
     stats.reward = dyn.reward;
     stats.inverse = dyn.inverse;

@@ -171,6 +171,57 @@ void run_beside(Side& side, Main&& main) {
   else lane->wait();
 }
 
+/// Like run_beside, with a gate in each job: the lane runs side_first(), then waits until
+/// main_first() has returned here, then runs side_second(); this thread runs main_first(), opens the
+/// gate, then runs main_second(). side_second may read what main_first wrote (the gate orders it);
+/// everything else must read shared inputs and write disjoint state, with its own random stream.
+/// Without a lane the order is main_first, side_first, side_second, main_second, so the results
+/// cannot depend on it. Use it where the side job's first part is long and needs nothing from here:
+/// it starts at once instead of after main_first.
+template <class SideFirst, class SideSecond, class MainFirst, class MainSecond>
+void run_beside_gated(SideFirst&& side_first, SideSecond&& side_second, MainFirst&& main_first,
+                      MainSecond&& main_second) {
+  WorkerLane* lane = current_lane();
+  if (lane == nullptr || !lane->try_claim()) {
+    main_first();
+    side_first();
+    side_second();
+    main_second();
+    return;
+  }
+  std::atomic<int> gate{0};  // 1: main_first returned; 2: it threw (the lane skips side_second)
+  auto side = [&] {
+    side_first();
+    int seen = gate.load(std::memory_order_acquire);
+    for (int spin = 0; seen == 0; seen = gate.load(std::memory_order_acquire)) {
+      if (++spin < (1 << 12)) cpu_relax();
+      else gate.wait(0, std::memory_order_acquire);
+    }
+    if (seen == 1) side_second();
+  };
+  lane->post(side);
+  auto open = [&](int state) {
+    gate.store(state, std::memory_order_release);
+    gate.notify_one();
+  };
+  try {
+    main_first();
+  } catch (...) {
+    open(2);
+    if (!lane->try_cancel()) lane->wait();
+    throw;
+  }
+  open(1);
+  try {
+    main_second();
+  } catch (...) {
+    if (!lane->try_cancel()) lane->wait();
+    throw;
+  }
+  if (lane->try_cancel()) side();  // the lane never started it (busy machine): run it here, gate open
+  else lane->wait();
+}
+
 /// Runs half(0) and half(1), side by side when a lane is bound and idle and `work` is large enough,
 /// else one after the other. The halves must write disjoint data.
 template <class Half>

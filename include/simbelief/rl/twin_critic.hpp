@@ -4,6 +4,7 @@
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/detail/lanes.hpp>
 #include <simbelief/nn/parameters.hpp>
 
 #include <utility>
@@ -32,24 +33,27 @@ class TwinCritic {
   /// [Q1; Q2](obs, act), 2 x B, caching for backward.
   const Matrix<S>& forward(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
     concat(obs, act, input_);
+    const Matrix<S>* out[2];
+    both(obs.cols(), [&](Net& net, int i) { out[i] = &net.forward(input_); });
     q_.resize(2, obs.cols());
-    q_.row(0) = q1_.forward(input_);
-    q_.row(1) = q2_.forward(input_);
+    q_.row(0) = *out[0];
+    q_.row(1) = *out[1];
     return q_;
   }
 
   /// Accumulates both critics' parameter gradients from dL/dQ (2 x B).
   void backward(ConstMatrixRef<S> dq) {
     split_rows(dq);
-    backward_parameters(q1_, dq1_);
-    backward_parameters(q2_, dq2_);
+    both(dq.cols(), [&](Net& net, int i) { backward_parameters(net, i == 0 ? dq1_ : dq2_); });
   }
 
   /// Accumulates parameter gradients like backward() and returns dL/d[obs; act] ((obs+act) x B).
   const Matrix<S>& backward_with_input(ConstMatrixRef<S> dq) {
     split_rows(dq);
-    d_input_ = q1_.backward(dq1_);
-    d_input_ += q2_.backward(dq2_);
+    const Matrix<S>* dx[2];
+    both(dq.cols(), [&](Net& net, int i) { dx[i] = &net.backward(i == 0 ? dq1_ : dq2_); });
+    d_input_ = *dx[0];
+    d_input_ += *dx[1];
     return d_input_;
   }
 
@@ -58,8 +62,10 @@ class TwinCritic {
     split_rows(dq);
     if constexpr (requires { q1_.backward_input_rows(dq1_, obs_dim_, act_dim_); }) {
       // Only the action rows of the input gradient are needed: skip the observation rows.
-      d_act_ = q1_.backward_input_rows(dq1_, obs_dim_, act_dim_);
-      d_act_ += q2_.backward_input_rows(dq2_, obs_dim_, act_dim_);
+      const Matrix<S>* da[2];
+      both(dq.cols(), [&](Net& net, int i) { da[i] = &net.backward_input_rows(i == 0 ? dq1_ : dq2_, obs_dim_, act_dim_); });
+      d_act_ = *da[0];
+      d_act_ += *da[1];
     } else {
       d_input_ = backward_input(q1_, dq1_);
       d_input_ += backward_input(q2_, dq2_);
@@ -80,12 +86,14 @@ class TwinCritic {
   const Matrix<S>& min_target_q(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
     concat(obs, act, target_input_);
     min_q_.resize(1, obs.cols());
-    std::swap(q1_.parameters(), target1_);
-    min_q_ = predict(q1_, target_input_);
-    std::swap(q1_.parameters(), target1_);
-    std::swap(q2_.parameters(), target2_);
-    min_q_ = min_q_.cwiseMin(predict(q2_, target_input_));
-    std::swap(q2_.parameters(), target2_);
+    const Matrix<S>* q[2];
+    both(obs.cols(), [&](Net& net, int i) {
+      Vector<S>& target = i == 0 ? target1_ : target2_;
+      std::swap(net.parameters(), target);
+      q[i] = &predict(net, target_input_);
+      std::swap(net.parameters(), target);
+    });
+    min_q_ = q[0]->cwiseMin(*q[1]);
     return min_q_;
   }
 
@@ -114,6 +122,20 @@ class TwinCritic {
   }
 
  private:
+  /// Batches from this many columns run the two critics side by side where a lane is bound
+  /// (detail/lanes.hpp): they share only their inputs, so this cannot change a bit.
+  static constexpr Index parallel_min_columns = 256;
+  template <class F>
+  void both(Index columns, F&& f) {
+    if (columns < parallel_min_columns) {
+      f(q1_, 0);
+      f(q2_, 1);
+      return;
+    }
+    auto second = [&] { f(q2_, 1); };
+    detail::run_beside(second, [&] { f(q1_, 0); });
+  }
+
   static Net make_net(Dims dims, typename Net::Config net_config, Rng& rng) {
     detail::require(dims.obs > 0, "TwinCritic", "dims.obs", "must be > 0", dims.obs);
     detail::require(dims.act > 0, "TwinCritic", "dims.act", "must be > 0", dims.act);
