@@ -84,8 +84,9 @@ static void BM_RLUpdate(benchmark::State& state) {
   c.initial_rollouts = 2;
   Trainer trainer = make_trainer(c, rng);
   for (sb::Index t = 0; t < 80; ++t) trainer.collect_meta_episode(t, true, rng);
-  for (int i = 0; i < 3; ++i) trainer.rl_update_once(rng);
-  for (auto _ : state) benchmark::DoNotOptimize(trainer.rl_update_once(rng));
+  // As inside step(): each update also draws the next one's batch beside its actor step.
+  for (int i = 0; i < 3; ++i) trainer.rl_update_once(rng, true);
+  for (auto _ : state) benchmark::DoNotOptimize(trainer.rl_update_once(rng, true));
   state.counters["updates_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   const double flops = rl_update_flops(double(state.range(0)));
   sb::bench::set_flop_counters(state, flops);  // peak: one core

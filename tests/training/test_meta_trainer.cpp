@@ -93,8 +93,9 @@ TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads")
   CHECK(a.second == c.second);  // the VAE thread changes nothing but the wall time
 }
 
-TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 threads (second-core lane)") {
-  auto run = [](sb::Index threads) {
+TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 threads (second-core lane), "
+          "with or without the next batch drawn beside the actor step") {
+  auto run = [](sb::Index threads, bool draw_next) {
     sb::Rng rng(31);
     auto c = tiny_config();
     c.agent.policy.net = {.hidden = {64, 64}};
@@ -105,18 +106,21 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 thr
     c.threads = threads;
     Trainer trainer(small_tasks(rng), c, rng);
     for (sb::Index t = 0; t < 8; ++t) trainer.collect_meta_episode(t, true, rng);
-    for (int u = 0; u < 4; ++u) REQUIRE(trainer.rl_update_once(rng).finite);
+    for (int u = 0; u < 4; ++u) REQUIRE(trainer.rl_update_once(rng, draw_next && u < 3).finite);
     std::vector<float> params;
     auto append = [&](const auto& v) { params.insert(params.end(), v.data(), v.data() + v.size()); };
     append(trainer.agent().policy().parameters());
     append(trainer.agent().critic().net(0).parameters());
     append(trainer.agent().critic().net(1).parameters());
     append(trainer.learner().latent_network().parameters());
+    params.push_back(float(sb::uniform01(rng)));  // the main stream is where four plain updates leave it
     return params;
   };
-  const auto one = run(1), two = run(2);
+  const auto one = run(1, false), two = run(2, false);
   REQUIRE(one.size() == two.size());
   CHECK(one == two);
+  CHECK(run(1, true) == one);
+  CHECK(run(2, true) == one);
 }
 
 TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {

@@ -95,7 +95,17 @@ class SAC {
   /// Actor step (critics frozen) and, with auto_entropy, the alpha step. With `obs_gradient`,
   /// also computes dL_pi/dobs, available from `actor_obs_gradient()` (for beliefs trained by L_pi).
   void update_actor(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    actor_gradients(obs, rng, stats, obs_gradient);
+    begin_actor_update(obs, rng);
+    finish_actor_update(obs, stats, obs_gradient);
+  }
+
+  /// update_actor in two parts, for callers that run other work beside the second one:
+  /// begin_actor_update draws a ~ pi(.|obs), which is all of the step's use of rng;
+  /// finish_actor_update (same obs, unchanged in between) does the rest and never touches rng.
+  void begin_actor_update(ConstMatrixRef<S> obs, Rng& rng) { actor_sample_ = &policy_.sample(obs, rng); }
+  void finish_actor_update(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient = false) {
+    SIMBELIEF_ASSERT(actor_sample_ != nullptr, "SAC::finish_actor_update: call begin_actor_update first");
+    actor_gradients_from_sample(obs, stats, obs_gradient);
     if (config_.grad_clip_value > 0) clip_by_value(policy_.gradients(), S(config_.grad_clip_value));
     policy_optim_.step(policy_.parameters(), policy_.gradients());
     if (config_.auto_entropy) {
@@ -137,33 +147,8 @@ class SAC {
   /// Sets the policy's gradients to dL_pi/dtheta (critics frozen; no optimizer step), and with
   /// `obs_gradient` also dL_pi/dobs (see actor_obs_gradient()).
   void actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    const Index n = obs.cols();
-    const S alpha = current_alpha();
-    const PolicySample<S>& sample = policy_.sample(obs, rng);
-    const Matrix<S>& q = critic_.forward(obs, sample.action);
-    // d/dQ_i of -mean(min(Q1, Q2)): the smaller critic gets -1/n (ties split, as torch.min does).
-    dq_.resize(2, n);
-    double min_q_sum = 0;
-    for (Index j = 0; j < n; ++j) {
-      const S a = q(0, j), b = q(1, j);
-      min_q_sum += double(std::min(a, b));
-      dq_(0, j) = a < b ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
-      dq_(1, j) = b < a ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
-    }
-    const Matrix<S>& d_action = critic_.backward_action(dq_);
-    d_log_prob_.setConstant(1, n, alpha / S(n));
-    stats.log_prob_mean = double(sample.log_prob.mean());
-    stats.policy_loss = double(alpha) * stats.log_prob_mean - min_q_sum / double(n);
-    policy_.zero_grad();
-    if (obs_gradient) {
-      actor_obs_gradient_ = policy_.backward(d_action, d_log_prob_);
-    } else if constexpr (requires { policy_.backward_parameters(d_action, d_log_prob_); }) {
-      policy_.backward_parameters(d_action, d_log_prob_);
-    } else {
-      policy_.backward(d_action, d_log_prob_);
-    }
-    stats.policy_grad_norm = double(policy_.gradients().norm());
-    stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
+    actor_sample_ = &policy_.sample(obs, rng);
+    actor_gradients_from_sample(obs, stats, obs_gradient);
   }
 
   /// dL_Q/dobs from the last critic step run with obs_gradient = true.
@@ -208,6 +193,38 @@ class SAC {
   }
 
  private:
+  // actor_gradients after the draw: critics frozen, from the sample of begin_actor_update.
+  void actor_gradients_from_sample(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient) {
+    const Index n = obs.cols();
+    const S alpha = current_alpha();
+    const PolicySample<S>& sample = *actor_sample_;
+    const Matrix<S>& q = critic_.forward(obs, sample.action);
+    // d/dQ_i of -mean(min(Q1, Q2)): the smaller critic gets -1/n (ties split, as torch.min does).
+    dq_.resize(2, n);
+    double min_q_sum = 0;
+    for (Index j = 0; j < n; ++j) {
+      const S a = q(0, j), b = q(1, j);
+      min_q_sum += double(std::min(a, b));
+      dq_(0, j) = a < b ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
+      dq_(1, j) = b < a ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
+    }
+    const Matrix<S>& d_action = critic_.backward_action(dq_);
+    d_log_prob_.setConstant(1, n, alpha / S(n));
+    stats.log_prob_mean = double(sample.log_prob.mean());
+    stats.policy_loss = double(alpha) * stats.log_prob_mean - min_q_sum / double(n);
+    policy_.zero_grad();
+    if (obs_gradient) {
+      actor_obs_gradient_ = policy_.backward(d_action, d_log_prob_);
+    } else if constexpr (requires { policy_.backward_parameters(d_action, d_log_prob_); }) {
+      policy_.backward_parameters(d_action, d_log_prob_);
+    } else {
+      policy_.backward(d_action, d_log_prob_);
+    }
+    stats.policy_grad_norm = double(policy_.gradients().norm());
+    stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
+    actor_sample_ = nullptr;  // one finish per draw
+  }
+
   const Matrix<S>& critic_forward_with_target(const Batch<S>& batch, Rng& rng) {
     const S alpha = current_alpha();
     // Bootstrap target, no gradient: y = r + (1 - d) gamma (min Q'(x', a') - alpha log pi(a'|x')).
@@ -241,6 +258,7 @@ class SAC {
   Vector<S> log_alpha_, alpha_grad_;
   double target_entropy_ = 0;
   Matrix<S> target_, dq_, d_log_prob_, actor_obs_gradient_, critic_obs_gradient_;
+  const PolicySample<S>* actor_sample_ = nullptr;  // the policy's cached sample of the current actor step
 };
 
 }  // namespace simbelief

@@ -178,7 +178,7 @@ class MetaTrainer {
     if (config_.threads > 1) vae_thread = std::thread(vae_work);
     const auto r0 = std::chrono::steady_clock::now();
     for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) {
-      rl_update(rng, stats);
+      rl_update(rng, stats, u + 1 < config_.rl_updates_per_iteration);
       const double w = 1.0 / double(config_.rl_updates_per_iteration);
       detail::accumulate_stats(stats.sac_mean, stats.sac, w);
       detail::accumulate_stats(stats.latent_mean, stats.latent, w);
@@ -262,10 +262,13 @@ class MetaTrainer {
 
   /// One RL update (critic, latent losses, actor) on a fresh batch from the current iteration's
   /// tasks; exposed for benchmarks and custom schedules. step() calls it rl_updates_per_iteration times.
-  IterationStats rl_update_once(Rng& rng) {
+  /// With `draw_next_batch`, the next update's batch is drawn beside this one's actor step, as step()
+  /// does between its updates, and the next call uses it: the draws from rng are those of two plain
+  /// calls, provided nothing else draws from rng or changes the buffers in between.
+  IterationStats rl_update_once(Rng& rng, bool draw_next_batch = false) {
     if (update_tasks_.empty()) draw_update_tasks(rng);
     IterationStats stats;
-    rl_update(rng, stats);
+    rl_update(rng, stats, draw_next_batch);
     return stats;
   }
 
@@ -433,16 +436,25 @@ class MetaTrainer {
     out.block(l.h(), 0, l.hidden, 1) = h;
   }
 
-  void rl_update(Rng& rng, IterationStats& stats) {
+  // The update's batch: sampled rows and the agent's inputs built from them (the current psi_l).
+  void draw_batch(Rng& rng, Batch<S>& agent_batch) {
+    policy_buffers_.sample(update_tasks_, config_.batch_per_task, rng, batch_);
+    learner_.build_agent_inputs(batch_, agent_batch.obs, agent_batch.next_obs);
+    agent_batch.action = batch_.action;
+    agent_batch.reward = batch_.reward;
+    agent_batch.terminal = batch_.terminal;
+  }
+
+  /// One RL update; with `draw_next`, also the next update's batch, beside the actor step's second
+  /// part (see below), so that the next call starts from it.
+  void rl_update(Rng& rng, IterationStats& stats, bool draw_next) {
     // With 2 threads every large product is cut in two halves that may run on the second core
     // (detail/lanes.hpp); the cut depends only on shapes, so the results do not depend on it.
     if (config_.threads > 1 && !lane_) lane_ = std::make_unique<detail::WorkerLane>();
     detail::LaneScope lane_scope(config_.threads > 1 ? lane_.get() : nullptr);
-    policy_buffers_.sample(update_tasks_, config_.batch_per_task, rng, batch_);
-    learner_.build_agent_inputs(batch_, agent_batch_.obs, agent_batch_.next_obs);
-    agent_batch_.action = batch_.action;
-    agent_batch_.reward = batch_.reward;
-    agent_batch_.terminal = batch_.terminal;
+    Batch<S>& agent_batch = agent_batches_[current_batch_];
+    if (!batch_drawn_) draw_batch(rng, agent_batch);
+    batch_drawn_ = false;
     SACStats sac;
     const bool offset = config_.learner.belief.offset != OffsetMode::none;
     // The critic step (SAC parameters) and the latent step (psi_l, g, T_l, R_l, I_l) read the same
@@ -450,9 +462,9 @@ class MetaTrainer {
     // bisimulation targets) runs on the lane beside L_dyn (BisimBeliefLearner::latent_update). The
     // latent step has its own random stream either way, so the results do not depend on it.
     Rng latent_rng(rng());
-    auto critic_work = [&] { agent_.update_critic(agent_batch_, rng, sac, false); };
+    auto critic_work = [&] { agent_.update_critic(agent_batch, rng, sac, false); };
     if (offset) {  // the offset step needs the critic step's dL/dx first
-      agent_.update_critic(agent_batch_, rng, sac, true);
+      agent_.update_critic(agent_batch, rng, sac, true);
       learner_.offset_critic_step(agent_.critic_obs_gradient());
       stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng);
     } else if (config_.threads > 1 && batch_.size() >= config_.parallel_latent_min_rows) {
@@ -461,8 +473,26 @@ class MetaTrainer {
       critic_work();
       stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng);
     }
-    learner_.rebuild_actor_input(batch_, agent_batch_.obs);
-    agent_.update_actor(agent_batch_.obs, rng, sac);
+    learner_.rebuild_actor_input(batch_, agent_batch.obs);
+    if constexpr (requires { agent_.begin_actor_update(agent_batch.obs, rng); }) {
+      if (draw_next) {
+        // After the actor step's draws nothing of this update uses rng, batch_ or the learner's
+        // input buffers, and psi_l has had its step: the next update's batch (the next draws from
+        // rng, as in sequence) is built beside the rest of the actor step, into the other buffer.
+        // Without a lane it simply runs first; either way the bits are those of one update after
+        // the other.
+        agent_.begin_actor_update(agent_batch.obs, rng);
+        Batch<S>& next = agent_batches_[1 - current_batch_];
+        auto next_batch = [&] { draw_batch(rng, next); };
+        detail::run_beside(next_batch, [&] { agent_.finish_actor_update(agent_batch.obs, sac); });
+        current_batch_ = 1 - current_batch_;
+        batch_drawn_ = true;
+      } else {
+        agent_.update_actor(agent_batch.obs, rng, sac);
+      }
+    } else {
+      agent_.update_actor(agent_batch.obs, rng, sac);
+    }
     stats.sac = sac;
     stats.finite = stats.finite && sac.finite && stats.latent.finite;
   }
@@ -479,7 +509,10 @@ class MetaTrainer {
   IterationStats last_{};
   bool vae_finite_ = true;
   std::vector<Index> update_tasks_;
-  Batch<S> batch_, agent_batch_;
+  Batch<S> batch_;
+  Batch<S> agent_batches_[2];  // the current update's agent inputs and the next one's (drawn beside the actor step)
+  int current_batch_ = 0;
+  bool batch_drawn_ = false;  // agent_batches_[current_batch_] already holds this update's batch
   SequenceBatch<S> sequences_;
   Matrix<S> mu_r_, lv_r_, mu_l_, lv_l_, aug_, next_aug_, x_, obs_f_, next_f_, action_f_, reward_f_;
   Matrix<S> episode_actions_, episode_next_obs_, episode_rewards_;
