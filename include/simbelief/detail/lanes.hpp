@@ -148,30 +148,8 @@ class LaneScope {
 /// Work (multiply-adds) below which a product half is not worth a hand-over to the lane.
 inline constexpr double lane_min_work = double(1 << 18);
 
-/// Runs `side` on the bound lane (if it is idle) while `main` runs here, else side() then main():
-/// for two jobs that read shared inputs and write disjoint state, each with its own random stream,
-/// so that the order cannot change a bit of the result. Code inside `side` sees no lane (its
-/// products run whole); `main`'s products take the lane's half again once `side` is done.
-template <class Side, class Main>
-void run_beside(Side& side, Main&& main) {
-  WorkerLane* lane = current_lane();
-  if (lane == nullptr || !lane->try_claim()) {
-    side();
-    main();
-    return;
-  }
-  lane->post(side);
-  try {
-    main();
-  } catch (...) {
-    if (!lane->try_cancel()) lane->wait();
-    throw;
-  }
-  if (lane->try_cancel()) side();  // the lane never started it (busy machine): run it here
-  else lane->wait();
-}
-
-/// Like run_beside, with a gate in each job: the lane runs side_first(), then waits until
+/// Runs a side job on the bound lane (if it is idle) beside a main job here, with a gate in each:
+/// the lane runs side_first(), then waits until
 /// main_first() has returned here, then runs side_second(); this thread runs main_first(), opens the
 /// gate, then runs main_second(). side_second may read what main_first wrote (the gate orders it);
 /// everything else must read shared inputs and write disjoint state, with its own random stream.
@@ -220,6 +198,15 @@ void run_beside_gated(SideFirst&& side_first, SideSecond&& side_second, MainFirs
   }
   if (lane->try_cancel()) side();  // the lane never started it (busy machine): run it here, gate open
   else lane->wait();
+}
+
+/// Runs `side` on the bound lane (if it is idle) while `main` runs here, else side() then main():
+/// for two jobs that read shared inputs and write disjoint state, each with its own random stream,
+/// so that the order cannot change a bit of the result. Code inside `side` sees no lane (its
+/// products run whole); `main`'s products take the lane's half again once `side` is done.
+template <class Side, class Main>
+void run_beside(Side& side, Main&& main) {
+  run_beside_gated(side, [] {}, [] {}, main);  // nothing before the gate: it opens at once
 }
 
 /// Runs half(0) and half(1), side by side when a lane is bound and idle and `work` is large enough,

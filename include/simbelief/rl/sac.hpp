@@ -147,7 +147,7 @@ class SAC {
   /// Sets the policy's gradients to dL_pi/dtheta (critics frozen; no optimizer step), and with
   /// `obs_gradient` also dL_pi/dobs (see actor_obs_gradient()).
   void actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    actor_sample_ = &policy_.sample(obs, rng);
+    begin_actor_update(obs, rng);
     actor_gradients_from_sample(obs, stats, obs_gradient);
   }
 

@@ -474,6 +474,7 @@ class MetaTrainer {
       stats.latent = learner_.latent_update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng);
     }
     learner_.rebuild_actor_input(batch_, agent_batch.obs);
+    bool actor_done = false;
     if constexpr (requires { agent_.begin_actor_update(agent_batch.obs, rng); }) {
       if (draw_next) {
         // After the actor step's draws nothing of this update uses rng, batch_ or the learner's
@@ -487,12 +488,10 @@ class MetaTrainer {
         detail::run_beside(next_batch, [&] { agent_.finish_actor_update(agent_batch.obs, sac); });
         current_batch_ = 1 - current_batch_;
         batch_drawn_ = true;
-      } else {
-        agent_.update_actor(agent_batch.obs, rng, sac);
+        actor_done = true;
       }
-    } else {
-      agent_.update_actor(agent_batch.obs, rng, sac);
     }
+    if (!actor_done) agent_.update_actor(agent_batch.obs, rng, sac);
     stats.sac = sac;
     stats.finite = stats.finite && sac.finite && stats.latent.finite;
   }
