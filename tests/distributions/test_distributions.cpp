@@ -66,6 +66,21 @@ TEST_CASE("KL gradients with respect to all four parameters (double)") {
   CHECK(check_gradient(loss, flat(lp), vec(dlp)).relative_error < 1e-6);
   CHECK(check_gradient(loss, flat(mq), vec(dmq)).relative_error < 1e-6);
   CHECK(check_gradient(loss, flat(lq), vec(dlq)).relative_error < 1e-6);
+  // The p-side half (L_KL, whose b_r is a constant) gives the same bits as the full backward, in
+  // float too, at the trainer's shape (K = 10 rows of a wider matrix's columns).
+  MatrixXd fmp, flp;
+  sb::kl_diagonal_gaussian_backward_first<double>(mp, lp, mq, lq, c, fmp, flp);
+  CHECK(fmp == dmp);
+  CHECK(flp == dlp);
+  sb::Matrix<float> wide_mu(10, 70), wide_lv(10, 70), mq_f(10, 64), lq_f(10, 64), c_f(10, 64);
+  for (sb::Matrix<float>* m : {&wide_mu, &wide_lv, &mq_f, &lq_f, &c_f})
+    *m = random(m->rows(), m->cols(), rng, 0.7).cast<float>();
+  sb::Matrix<float> a, b, unused_mu, unused_lv, fa, fb;
+  sb::kl_diagonal_gaussian_backward<float>(wide_mu.leftCols(64), wide_lv.leftCols(64), mq_f, lq_f, c_f, a, b,
+                                           unused_mu, unused_lv);
+  sb::kl_diagonal_gaussian_backward_first<float>(wide_mu.leftCols(64), wide_lv.leftCols(64), mq_f, lq_f, c_f, fa, fb);
+  CHECK(fa == a);
+  CHECK(fb == b);
 }
 
 TEST_CASE("moment-matched mixture (spec §9 item 3) and its gradients") {

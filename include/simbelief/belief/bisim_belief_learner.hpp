@@ -230,8 +230,11 @@ class BisimBeliefLearner {
         [&] {
           // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn,
           // fresh samples for L_bisim, then the pairing.
-          sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_dyn_, z_dyn_);
-          sample_diagonal_gaussian<S>(mu_l_, lv_l_, rng, eps_bisim_, z_bisim_);
+          // exp(0.5 lv_l) once for both draws and both sample gradients (the same floats each time).
+          std_l_.resize(k, 2 * n);
+          for (Index i = 0; i < std_l_.size(); ++i) std_l_.data()[i] = std::exp(S(0.5) * lv_l_.data()[i]);
+          sample_diagonal_gaussian_from_std<S>(mu_l_, std_l_, rng, eps_dyn_, z_dyn_);
+          sample_diagonal_gaussian_from_std<S>(mu_l_, std_l_, rng, eps_bisim_, z_bisim_);
           bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
           dynamics_.zero_grad();
           dynamics_.encode_states(obs, next_obs);
@@ -242,8 +245,8 @@ class BisimBeliefLearner {
           // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
           kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
           d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
-          kl_diagonal_gaussian_backward<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_,
-                                           d_kl_lv_, d_unused_mu_, d_unused_lv_);
+          kl_diagonal_gaussian_backward_first<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_,
+                                                 d_kl_lv_);
         });
     stats.transition = dyn.transition;
     stats.reward = dyn.reward;
@@ -382,7 +385,7 @@ class BisimBeliefLearner {
     d_latent_.block(0, first, k, count) += weight * d_z;
     d_latent_.block(k, first, k, count).array() +=
         weight * d_z.array() * eps_dyn_.middleCols(first, count).array() * S(0.5) *
-        (S(0.5) * lv_l_.middleCols(first, count).array()).exp();
+        std_l_.middleCols(first, count).array();
   }
   // L_bisim on the fresh samples with the dynamics distance as a constant target (full
   // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics.
@@ -414,7 +417,7 @@ class BisimBeliefLearner {
     const Index k = layout_.latent;
     d_latent_.topLeftCorner(k, n) += d_z_bisim_;
     d_latent_.bottomLeftCorner(k, n).array() +=
-        d_z_bisim_.array() * eps_bisim_.leftCols(n).array() * S(0.5) * (S(0.5) * lv_l_.leftCols(n).array()).exp();
+        d_z_bisim_.array() * eps_bisim_.leftCols(n).array() * S(0.5) * std_l_.leftCols(n).array();
   }
 
   Config config_;
@@ -429,7 +432,8 @@ class BisimBeliefLearner {
   BlockAdam<S> state_encoder_optim_, decoder_optim_, inverse_optim_, offset_optim_;
   Matrix<S> stacked_h_, mu_l_, lv_l_, lv_in_range_, d_latent_, eps_dyn_, z_dyn_, eps_bisim_, z_bisim_;
   Matrix<S> z_now_, z_next_, z_now_partner_, z_next_partner_, reward_i_, reward_j_, mean_i_, std_i_, mean_j_, std_j_;
-  Matrix<S> inverse_i_, inverse_j_, distance_, d_z_bisim_, kl_, d_kl_, d_kl_mu_, d_kl_lv_, d_unused_mu_, d_unused_lv_;
+  Matrix<S> inverse_i_, inverse_j_, distance_, d_z_bisim_, kl_, d_kl_, d_kl_mu_, d_kl_lv_;
+  Matrix<S> std_l_;  // exp(0.5 lv_l) of the current update
   Matrix<S> mu_act_, lv_act_;
   std::vector<Index> partner_;
 };

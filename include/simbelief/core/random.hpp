@@ -4,10 +4,13 @@
 /// standard library, unlike std::normal_distribution.
 #pragma once
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/box_muller.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <type_traits>
 
 namespace simbelief {
 
@@ -39,6 +42,21 @@ void fill_standard_normal(Eigen::DenseBase<Derived>& m, Rng& rng) {
   const Index n = m.size();
   S* data = m.derived().data();
   Index i = 0;
+  if constexpr (std::is_same_v<S, float>) {
+    // The same draws in the same order, the log/cos/sin eight pairs at a time: the same floats
+    // (detail/box_muller.hpp says why), at a fraction of the C library's cost.
+    constexpr Index chunk = 64;
+    double u1[chunk], u2[chunk];
+    while (i + 1 < n) {
+      const Index pairs = std::min<Index>(chunk, (n - i) / 2);
+      for (Index p = 0; p < pairs; ++p) {
+        u1[p] = 1.0 - uniform01(rng);
+        u2[p] = uniform01(rng);
+      }
+      detail::box_muller_floats(u1, u2, pairs, data + i);
+      i += 2 * pairs;
+    }
+  }
   for (; i + 1 < n; i += 2) {
     const double u1 = 1.0 - uniform01(rng);
     const double u2 = uniform01(rng);

@@ -26,6 +26,18 @@ void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::Matrix
   // `=` and a separate bias pass.
   auto columns = [&](Index first, Index count) {
     auto y_part = y.middleCols(first, count);
+    if constexpr (std::is_same_v<S, float>) {
+      // Our own kernel starts from the bias and applies ReLU in its stores: y is written once. The
+      // same bits as the three passes below (gemm.hpp, own_gemm::Epilogue).
+      if (count > 1 &&
+          own_gemm_product(y_part, weight, x.middleCols(first, count), true, {.bias = bias, .relu = act == Activation::relu})) {
+        if (act != Activation::identity && act != Activation::relu) {
+          Eigen::ArrayWrapper<decltype(y_part)> a(y_part);
+          apply_activation(act, a);
+        }
+        return;
+      }
+    }
     y_part.colwise() = b;
     gemm_accumulate(y_part, weight, x.middleCols(first, count));
     Eigen::ArrayWrapper<decltype(y_part)> a(y_part);
@@ -72,19 +84,38 @@ void dense_backward_parameters(Matrix<S>& dz, const Matrix<S>& y, const Eigen::M
 
 namespace simbelief::detail {
 /// dx = W^T dz (heap-free; see gemm.hpp), in two column halves on large batches (see dense_forward).
+///
+/// With `below` (the output of the layer under this one, i.e. this layer's input x = act(.), and its
+/// activation `below_act`), also multiplies dx by act'(.) as the layer below's
+/// dense_backward_parameters would, inside the product's stores where our own kernel runs (else in a
+/// separate pass). Only ReLU and ELU; returns whether it multiplied (if not, the caller does).
 template <class S>
-void dense_backward_input(const ConstMap<S>& weight, const Matrix<S>& dz, Matrix<S>& dx) {
+bool dense_backward_input(const ConstMap<S>& weight, const Matrix<S>& dz, Matrix<S>& dx,
+                          const Matrix<S>* below = nullptr, Activation below_act = Activation::identity) {
   dx.resize(weight.cols(), dz.cols());
+  const bool gate = below != nullptr && (below_act == Activation::relu || below_act == Activation::elu) &&
+                    below->rows() == dx.rows() && below->cols() == dx.cols();
   auto columns = [&](Index first, Index count) {
     auto dx_part = dx.middleCols(first, count);
+    if constexpr (std::is_same_v<S, float>) {
+      if (gate && count > 1 && own_gemm_product(dx_part, weight.transpose(), dz.middleCols(first, count), true,
+                                              {.gate = below->data() + first * below->rows(),
+                                               .gate_ld = below->rows(), .gate_elu = below_act == Activation::elu}))
+        return;
+    }
     gemm_assign(dx_part, weight.transpose(), dz.middleCols(first, count));
+    if (gate) {  // our own kernel does not apply here: the separate pass, same bits
+      Eigen::ArrayWrapper<decltype(dx_part)> d(dx_part);
+      multiply_activation_derivative(below_act, d, below->middleCols(first, count).array());
+    }
   };
   const Index n = dz.cols(), cut = column_cut(n);
   if (cut == 0) {
     columns(0, n);
-    return;
+    return gate;
   }
   run_halves(double(weight.rows()) * double(weight.cols()) * double(n),
              [&](int half) { half == 0 ? columns(0, cut) : columns(cut, n - cut); });
+  return gate;
 }
 }  // namespace simbelief::detail

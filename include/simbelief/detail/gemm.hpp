@@ -80,10 +80,54 @@ inline __mmask16 rows_mask(Index rows) {  // rows in 1..16
   return rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << unsigned(rows)) - 1u);
 }
 
+/// What the store of a block's sums does besides c += acc (dense.hpp fuses its layer passes here,
+/// so that an output is written once instead of filled, accumulated and rewritten):
+/// - `bias` (first k-block only): start from bias[i] instead of C's contents, i.e. c = bias + acc;
+///   the bits of filling C with the broadcast bias and accumulating onto it.
+/// - `relu` (last k-block): c = max(0, c), operands in the order of Eigen's pmax, so the bits of
+///   `y.max(0)` including -0 and NaN.
+/// - `gate` (last k-block; relu and elu only): c *= act'(x) written through the activation's output
+///   y = gate[i + j * gate_ld], as multiply_activation_derivative does: relu y > 0 ? c : 0, elu
+///   y > 0 ? c : c * (y + 1).
+struct Epilogue {
+  const float* bias = nullptr;
+  bool relu = false;
+  const float* gate = nullptr;
+  Index gate_ld = 0;
+  bool gate_elu = false;
+  bool empty() const noexcept { return bias == nullptr && !relu && gate == nullptr; }
+  /// The same epilogue for the block whose first row is i0 and first column j0.
+  Epilogue at(Index i0, Index j0) const noexcept {
+    Epilogue e = *this;
+    if (bias != nullptr) e.bias = bias + i0;
+    if (gate != nullptr) e.gate = gate + i0 + j0 * gate_ld;
+    return e;
+  }
+};
+
+/// The fused store of one accumulator vector (see Epilogue): `first`/`last` say whether this is the
+/// first/last block along k; `row` is the vector's first row within the block.
+inline __m512 finish(__m512 old, __m512 acc, const Epilogue& ep, bool first, bool last, Index row, Index col,
+                     __mmask16 mask) {
+  if (first && ep.bias != nullptr) old = _mm512_maskz_loadu_ps(mask, ep.bias + row);
+  __m512 v = _mm512_add_ps(old, acc);
+  if (last) {
+    if (ep.relu) v = _mm512_max_ps(_mm512_setzero_ps(), v);
+    if (ep.gate != nullptr) {
+      const __m512 y = _mm512_maskz_loadu_ps(mask, ep.gate + row + col * ep.gate_ld);
+      const __mmask16 positive = _mm512_cmp_ps_mask(y, _mm512_setzero_ps(), _CMP_GT_OQ);
+      const __m512 below = ep.gate_elu ? _mm512_mul_ps(v, _mm512_add_ps(y, _mm512_set1_ps(1.0f))) : _mm512_setzero_ps();
+      v = _mm512_mask_blend_ps(positive, below, v);
+    }
+  }
+  return v;
+}
+
 /// C[0:16*V, 0:N] += A[0:16*V, 0:k] * B[0:k, 0:N]; the last of the V row vectors is masked by `tail`.
 template <int V, int N>
 inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
-                         Index ldc, __mmask16 tail, bool assign, bool prefetch) {
+                         Index ldc, __mmask16 tail, bool assign, bool prefetch, const Epilogue& ep, bool first,
+                         bool last) {
   __m512 acc[V][N];
 #pragma GCC unroll 2
   for (int v = 0; v < V; ++v)
@@ -118,44 +162,62 @@ inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Ind
       for (int v = 0; v < V; ++v) acc[v][j] = _mm512_fmadd_ps(column[v], entry, acc[v][j]);
     }
   }
+  if (ep.empty()) {
+#pragma GCC unroll 12
+    for (int j = 0; j < N; ++j)
+#pragma GCC unroll 2
+      for (int v = 0; v < V; ++v) {
+        float* out = c + j * ldc + 16 * v;
+        if (v + 1 == V) {
+          const __m512 old = assign ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(tail, out);
+          _mm512_mask_storeu_ps(out, tail, _mm512_add_ps(old, acc[v][j]));
+        } else {
+          _mm512_storeu_ps(out, _mm512_add_ps(assign ? _mm512_setzero_ps() : _mm512_loadu_ps(out), acc[v][j]));
+        }
+      }
+    return;
+  }
+  const bool skip_load = assign || (first && ep.bias != nullptr);
 #pragma GCC unroll 12
   for (int j = 0; j < N; ++j)
 #pragma GCC unroll 2
     for (int v = 0; v < V; ++v) {
       float* out = c + j * ldc + 16 * v;
-      if (v + 1 == V) {
-        const __m512 old = assign ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(tail, out);
-        _mm512_mask_storeu_ps(out, tail, _mm512_add_ps(old, acc[v][j]));
-      } else {
-        _mm512_storeu_ps(out, _mm512_add_ps(assign ? _mm512_setzero_ps() : _mm512_loadu_ps(out), acc[v][j]));
-      }
+      const __mmask16 mask = v + 1 == V ? tail : __mmask16(0xFFFF);
+      const __m512 old = skip_load ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, out);
+      _mm512_mask_storeu_ps(out, mask, finish(old, acc[v][j], ep, first, last, 16 * v, j, mask));
     }
 }
 
 template <int V, int... N>
 inline void narrow_block(Index cols, std::integer_sequence<int, N...>, Index k, const float* a, Index lda,
                          const float* b, Index bk, Index bj, float* c, Index ldc, __mmask16 tail, bool assign,
-                         bool prefetch) {
+                         bool prefetch, const Epilogue& ep, bool first, bool last) {
   // cols in 1..11: picks micro_kernel<V, cols> (the sequence is 1..11).
-  ((cols == N + 1 ? micro_kernel<V, N + 1>(k, a, lda, b, bk, bj, c, ldc, tail, assign, prefetch) : void()), ...);
+  ((cols == N + 1 ? micro_kernel<V, N + 1>(k, a, lda, b, bk, bj, c, ldc, tail, assign, prefetch, ep, first, last)
+                  : void()),
+   ...);
 }
 
 /// One row block (16 * V rows, the last vector masked) against all n columns.
 template <int V>
 inline void row_block(Index n, Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
-                      Index ldc, __mmask16 tail, bool assign) {
+                      Index ldc, __mmask16 tail, bool assign, const Epilogue& ep, bool first, bool last) {
   const bool prefetch = bk != 1;
   Index j = 0;
   for (; j + block_cols <= n; j += block_cols)
-    micro_kernel<V, block_cols>(k, a, lda, b + j * bj, bk, bj, c + j * ldc, ldc, tail, assign, prefetch);
+    micro_kernel<V, block_cols>(k, a, lda, b + j * bj, bk, bj, c + j * ldc, ldc, tail, assign, prefetch, ep.at(0, j),
+                                first, last);
   if (j < n)
     narrow_block<V>(n - j, std::make_integer_sequence<int, block_cols - 1>{}, k, a, lda, b + j * bj, bk, bj,
-                    c + j * ldc, ldc, tail, assign, prefetch);
+                    c + j * ldc, ldc, tail, assign, prefetch, ep.at(0, j), first, last);
 }
 
 /// C (column-major, leading dimension ldc) += A * B for A, B given as strided views; with `assign`,
 /// C = A * B without reading C (the first block's sums are stored as 0 + acc: the bits of += on zeros).
-inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Index ldc, bool assign) {
+/// `ep` fuses the layer passes around the product into its stores (Epilogue).
+inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Index ldc, bool assign,
+                       const Epilogue& ep = {}) {
   alignas(64) float packed[32 * depth];  // 32 KB: a row block of A when its rows are not contiguous
   const bool pack = a.row_stride != 1;
   for (Index p0 = 0; p0 < k; p0 += depth) {
@@ -172,11 +234,14 @@ inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Inde
       }
       const float* b_block = b.data + p0 * b.row_stride;
       float* c_block = c + i0;
-      const bool first = assign && p0 == 0;
+      const bool zero = assign && p0 == 0, first = p0 == 0, last = p0 + kb >= k;
+      const Epilogue e = ep.at(i0, 0);
       if (rows > 16)
-        row_block<2>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows - 16), first);
+        row_block<2>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows - 16), zero,
+                     e, first, last);
       else
-        row_block<1>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows), first);
+        row_block<1>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows), zero, e,
+                     first, last);
       i0 += rows;
     }
   }
@@ -187,17 +252,31 @@ inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Inde
 /// Runs dst (+)= lhs * rhs on our own kernel (gemm.hpp, own_gemm) where it applies: float, AVX-512F,
 /// operands with direct access, a column-major destination with contiguous columns, at least 4 rows
 /// (fewer leave most of each 16-lane vector idle; Eigen is faster there) and k >= 1. False otherwise.
+/// Layer passes fused into the product's stores where our own kernel runs (see own_gemm::Epilogue):
+/// start from a broadcast bias, then ReLU, or multiply by a ReLU/ELU derivative given through the
+/// activation's output (`gate`, same shape as the destination, contiguous columns of stride gate_ld).
+struct ProductEpilogue {
+  const float* bias = nullptr;
+  bool relu = false;
+  const float* gate = nullptr;
+  Index gate_ld = 0;
+  bool gate_elu = false;
+};
+
 template <class Dst, class Lhs, class Rhs>
 bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unused]] const Eigen::MatrixBase<Lhs>& lhs,
-                      [[maybe_unused]] const Eigen::MatrixBase<Rhs>& rhs, [[maybe_unused]] bool assign) {
+                      [[maybe_unused]] const Eigen::MatrixBase<Rhs>& rhs, [[maybe_unused]] bool assign,
+                      [[maybe_unused]] const ProductEpilogue& epilogue = {}) {
 #if defined(SIMBELIEF_DETAIL_OWN_GEMM)
   if constexpr (std::is_same_v<typename Dst::Scalar, float> && own_gemm::direct_access<Dst> &&
                 own_gemm::direct_access<Lhs> && own_gemm::direct_access<Rhs> &&
                 !std::remove_cvref_t<Dst>::IsRowMajor) {
     const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
     if (m >= 4 && n >= 1 && k >= 1 && dst.derived().innerStride() == 1) {
+      const own_gemm::Epilogue ep{.bias = epilogue.bias, .relu = epilogue.relu, .gate = epilogue.gate,
+                                  .gate_ld = epilogue.gate_ld, .gate_elu = epilogue.gate_elu};
       own_gemm::accumulate(m, n, k, own_gemm::view_of(lhs.derived()), own_gemm::view_of(rhs.derived()),
-                           dst.derived().data(), dst.derived().outerStride(), assign);
+                           dst.derived().data(), dst.derived().outerStride(), assign, ep);
       return true;
     }
   }

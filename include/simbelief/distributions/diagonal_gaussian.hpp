@@ -25,6 +25,17 @@ void sample_diagonal_gaussian(ConstMatrixRef<S> mean, ConstMatrixRef<S> logvar, 
   z.array() = mean.array() + (S(0.5) * logvar.array()).exp() * eps.array();
 }
 
+/// z = mu + std * eps, eps ~ N(0, I) written to `eps`, for a precomputed std = exp(0.5 logvar): the
+/// bits of sample_diagonal_gaussian when std holds the same exponentials.
+template <class S>
+void sample_diagonal_gaussian_from_std(ConstMatrixRef<S> mean, ConstMatrixRef<S> std, Rng& rng, Matrix<S>& eps,
+                                       Matrix<S>& z) {
+  eps.resize(mean.rows(), mean.cols());
+  fill_standard_normal(eps, rng);
+  z.resize(mean.rows(), mean.cols());
+  z.array() = mean.array() + std.array() * eps.array();
+}
+
 /// Elementwise log N(x; mu, sigma^2) with sigma = exp(log_std).
 template <class S>
 void log_prob_diagonal_gaussian(ConstMatrixRef<S> x, ConstMatrixRef<S> mean, ConstMatrixRef<S> log_std, Matrix<S>& out) {
@@ -68,6 +79,18 @@ void kl_diagonal_gaussian_backward(ConstMatrixRef<S> mu_p, ConstMatrixRef<S> lv_
   d_lv_q.array() = d_kl.array() * S(0.5) *
                    (S(1) - (lv_p.array() - lv_q.array()).exp() -
                     (mu_p.array() - mu_q.array()).square() * (-lv_q.array()).exp());
+}
+
+/// The p-side half of kl_diagonal_gaussian_backward (d_mu_p, d_lv_p; the same expressions, so the
+/// same bits), for a q that is a constant (L_KL's b_r read from the buffer).
+template <class S>
+void kl_diagonal_gaussian_backward_first(ConstMatrixRef<S> mu_p, ConstMatrixRef<S> lv_p, ConstMatrixRef<S> mu_q,
+                                         ConstMatrixRef<S> lv_q, ConstMatrixRef<S> d_kl, Matrix<S>& d_mu_p,
+                                         Matrix<S>& d_lv_p) {
+  d_mu_p.resize(mu_p.rows(), mu_p.cols());
+  d_lv_p.resize(mu_p.rows(), mu_p.cols());
+  d_mu_p.array() = d_kl.array() * (mu_p.array() - mu_q.array()) * (-lv_q.array()).exp();
+  d_lv_p.array() = d_kl.array() * S(0.5) * ((lv_p.array() - lv_q.array()).exp() - S(1));
 }
 
 /// The reference's per-dimension 1-D Wasserstein-2 distance sqrt(dmu^2 + dsigma^2) (spec §3.3, D3),

@@ -137,11 +137,17 @@ class BasicMLP {
     const Index L = num_layers();
     deltas_[L].resize(dy.rows(), dy.cols());
     deltas_[L] = dy;
+    bool multiplied = false;  // deltas_[l + 1] already holds dL/d(pre-activation)
     for (Index l = L - 1; l >= 0; --l) {
       S* gw = parameter_grads ? grads_.data() + offsets_[l] : nullptr;
       S* gb = parameter_grads ? gw + dims_[l + 1] * dims_[l] : nullptr;
-      detail::dense_backward_parameters<S>(deltas_[l + 1], acts_[l + 1], acts_[l], activation(l), gw, gb);
-      if (l > 0 || input_grad) {
+      detail::dense_backward_parameters<S>(deltas_[l + 1], acts_[l + 1], acts_[l],
+                                           multiplied ? Activation::identity : activation(l), gw, gb);
+      multiplied = false;
+      if (l > 0) {
+        // The layer below's activation derivative goes into this product's stores (dense.hpp).
+        multiplied = detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l], &acts_[l], activation(l - 1));
+      } else if (input_grad) {
         detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l]);
       }
     }
