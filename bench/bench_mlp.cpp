@@ -2,11 +2,14 @@
 // MLP forward + backward (with parameter gradients) at 4096 rows for the point-robot policy shape
 // 23->128->128->2 and the cheetah critic-like shape 41->128->128->128->6; and the three products of
 // one dense layer (forward, weight gradient, input gradient) through detail::gemm_accumulate (our
-// own AVX-512 kernel where the build has it) beside Eigen's product on the same operands.
+// own AVX-512 kernel where the build has it) beside Eigen's product on the same operands; and the
+// MLP pass over 4,096 columns at once against chunks of fewer columns (BM_MLPChunkedPasses).
 #include <simbelief/detail/gemm.hpp>
 #include <simbelief/nn/mlp.hpp>
 
 #include "peak.hpp"
+
+#include <vector>
 
 namespace sb = simbelief;
 
@@ -32,6 +35,37 @@ static void BM_MLPForwardBackwardPoint(benchmark::State& state) { run_mlp(state,
 static void BM_MLPForwardBackwardCheetah(benchmark::State& state) { run_mlp(state, 41, {128, 128, 128}, 6); }
 BENCHMARK(BM_MLPForwardBackwardPoint)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MLPForwardBackwardCheetah)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same forward + backward over 4,096 columns, as one pass or as 4,096 / C passes over chunks of
+// C columns (arguments: C, input width; hidden [128, 128], output 2), starting from cold caches (a
+// 64 MB sweep, untimed, before each repetition, as inside an RL update). A chunk's activations stay
+// in L2 from one layer to the next: this measures what column-chunked network passes could gain.
+// (The chunked passes here recompute nothing but also keep no activations of earlier chunks, so
+// the gain is an upper bound.)
+static void BM_MLPChunkedPasses(benchmark::State& state) {
+  const sb::Index chunk = state.range(0), in = state.range(1), n = 4096;
+  sb::Rng rng(3);
+  sb::MLP net(in, 2, {.hidden = {128, 128}}, rng);
+  sb::Matrix<float> x(in, n), dy(2, n);
+  sb::fill_standard_normal(x, rng);
+  sb::fill_standard_normal(dy, rng);
+  std::vector<float> sweep(std::size_t(16) << 20, 1.0f);
+  for (auto _ : state) {
+    state.PauseTiming();
+    float sum = 0;
+    for (std::size_t i = 0; i < sweep.size(); i += 16) sum += sweep[i];
+    benchmark::DoNotOptimize(sum);
+    state.ResumeTiming();
+    for (sb::Index c = 0; c < n; c += chunk) {
+      benchmark::DoNotOptimize(net.forward(x.middleCols(c, chunk)).data());
+      benchmark::DoNotOptimize(net.backward(dy.middleCols(c, chunk)).data());
+    }
+  }
+  sb::bench::set_flop_counters(state, 3.0 * net.forward_flops(n));
+}
+BENCHMARK(BM_MLPChunkedPasses)
+    ->ArgsProduct({{4096, 1024, 512, 256}, {25, 128}})
+    ->Unit(benchmark::kMillisecond);
 
 // Args: out, in, rows, product (0 forward Y += W X, 1 weight gradient dW += dZ X^T, 2 input gradient
 // dX = W^T dZ), peer (0 gemm_accumulate, 1 Eigen's `noalias() +=` product, no blocking).
