@@ -41,6 +41,32 @@ inline S fused_multiply_add(S a, S b, S c) {
 /// one-column path and our own kernel, which must round alike (and by the exported policy's loop).
 inline constexpr Index product_depth = 256;
 
+/// What our own kernel's stores do besides c += acc (dense.hpp fuses its layer passes here,
+/// so that an output is written once instead of filled, accumulated and rewritten):
+/// - `bias` (first k-block only): start from bias[i] instead of C's contents, i.e. c = bias + acc;
+///   the bits of filling C with the broadcast bias and accumulating onto it.
+/// - `relu` (last k-block): c = max(0, c), operands in the order of Eigen's pmax, so the bits of
+///   `y.max(0)` including -0 and NaN.
+/// - `gate` (last k-block; relu and elu only): c *= act'(x) written through the activation's output
+///   y = gate[i + j * gate_ld], as multiply_activation_derivative does: relu y > 0 ? c : 0, elu
+///   y > 0 ? c : c * (y + 1).
+struct ProductEpilogue {
+  const float* bias = nullptr;
+  bool relu = false;
+  const float* gate = nullptr;
+  Index gate_ld = 0;
+  bool gate_elu = false;
+  bool empty() const noexcept { return bias == nullptr && !relu && gate == nullptr; }
+  /// The same epilogue for the block whose first row is i0 and first column j0.
+  ProductEpilogue at(Index i0, Index j0) const noexcept {
+    ProductEpilogue e = *this;
+    if (bias != nullptr) e.bias = bias + i0;
+    if (gate != nullptr) e.gate = gate + i0 + j0 * gate_ld;
+    return e;
+  }
+};
+
+
 #if defined(SIMBELIEF_DETAIL_OWN_GEMM)
 /// Float products on AVX-512: C(m x n, column-major) += A(m x k) * B(k x n).
 ///
@@ -56,6 +82,7 @@ inline constexpr Index product_depth = 256;
 /// order of p, then c_ij += acc -- exactly the one-column order of gemm_accumulate, so a batch
 /// column gives the bits of the same column computed alone, at any width.
 namespace own_gemm {
+using Epilogue = ProductEpilogue;
 inline constexpr Index depth = product_depth;  // the one-column path's depth: same rounding
 inline constexpr Index block_cols = 12;
 inline constexpr Index prefetch_distance = 24;  // steps along k (measured best of 8, 16, 24, 32)
@@ -79,31 +106,6 @@ View view_of(const E& e) {
 inline __mmask16 rows_mask(Index rows) {  // rows in 1..16
   return rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << unsigned(rows)) - 1u);
 }
-
-/// What the store of a block's sums does besides c += acc (dense.hpp fuses its layer passes here,
-/// so that an output is written once instead of filled, accumulated and rewritten):
-/// - `bias` (first k-block only): start from bias[i] instead of C's contents, i.e. c = bias + acc;
-///   the bits of filling C with the broadcast bias and accumulating onto it.
-/// - `relu` (last k-block): c = max(0, c), operands in the order of Eigen's pmax, so the bits of
-///   `y.max(0)` including -0 and NaN.
-/// - `gate` (last k-block; relu and elu only): c *= act'(x) written through the activation's output
-///   y = gate[i + j * gate_ld], as multiply_activation_derivative does: relu y > 0 ? c : 0, elu
-///   y > 0 ? c : c * (y + 1).
-struct Epilogue {
-  const float* bias = nullptr;
-  bool relu = false;
-  const float* gate = nullptr;
-  Index gate_ld = 0;
-  bool gate_elu = false;
-  bool empty() const noexcept { return bias == nullptr && !relu && gate == nullptr; }
-  /// The same epilogue for the block whose first row is i0 and first column j0.
-  Epilogue at(Index i0, Index j0) const noexcept {
-    Epilogue e = *this;
-    if (bias != nullptr) e.bias = bias + i0;
-    if (gate != nullptr) e.gate = gate + i0 + j0 * gate_ld;
-    return e;
-  }
-};
 
 /// The fused store of one accumulator vector (see Epilogue): `first`/`last` say whether this is the
 /// first/last block along k; `row` is the vector's first row within the block.
@@ -251,18 +253,8 @@ inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Inde
 
 /// Runs dst (+)= lhs * rhs on our own kernel (gemm.hpp, own_gemm) where it applies: float, AVX-512F,
 /// operands with direct access, a column-major destination with contiguous columns, at least 4 rows
-/// (fewer leave most of each 16-lane vector idle; Eigen is faster there) and k >= 1. False otherwise.
-/// Layer passes fused into the product's stores where our own kernel runs (see own_gemm::Epilogue):
-/// start from a broadcast bias, then ReLU, or multiply by a ReLU/ELU derivative given through the
-/// activation's output (`gate`, same shape as the destination, contiguous columns of stride gate_ld).
-struct ProductEpilogue {
-  const float* bias = nullptr;
-  bool relu = false;
-  const float* gate = nullptr;
-  Index gate_ld = 0;
-  bool gate_elu = false;
-};
-
+/// (fewer leave most of each 16-lane vector idle; Eigen is faster there) and k >= 1, with `epilogue`
+/// fused into its stores. False otherwise.
 template <class Dst, class Lhs, class Rhs>
 bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unused]] const Eigen::MatrixBase<Lhs>& lhs,
                       [[maybe_unused]] const Eigen::MatrixBase<Rhs>& rhs, [[maybe_unused]] bool assign,
@@ -273,10 +265,8 @@ bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unus
                 !std::remove_cvref_t<Dst>::IsRowMajor) {
     const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
     if (m >= 4 && n >= 1 && k >= 1 && dst.derived().innerStride() == 1) {
-      const own_gemm::Epilogue ep{.bias = epilogue.bias, .relu = epilogue.relu, .gate = epilogue.gate,
-                                  .gate_ld = epilogue.gate_ld, .gate_elu = epilogue.gate_elu};
       own_gemm::accumulate(m, n, k, own_gemm::view_of(lhs.derived()), own_gemm::view_of(rhs.derived()),
-                           dst.derived().data(), dst.derived().outerStride(), assign, ep);
+                           dst.derived().data(), dst.derived().outerStride(), assign, epilogue);
       return true;
     }
   }
