@@ -157,6 +157,16 @@ inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Ind
 #pragma GCC unroll 12
       for (int j = 0; j < N; ++j) _mm_prefetch(reinterpret_cast<const char*>(row + (N + j) * bj), _MM_HINT_T0);
     }
+    if (p < N && last) {
+      // The stores' lines (written, and read when accumulating) and the gate's (read), one column
+      // per step, so that the epilogue does not wait on them.
+      __builtin_prefetch(c + p * ldc, 1);
+      if (V > 1) __builtin_prefetch(c + p * ldc + 16, 1);
+      if (ep.gate != nullptr) {
+        __builtin_prefetch(ep.gate + p * ep.gate_ld, 0);
+        if (V > 1) __builtin_prefetch(ep.gate + p * ep.gate_ld + 16, 0);
+      }
+    }
 #pragma GCC unroll 12
     for (int j = 0; j < N; ++j) {
       const __m512 entry = _mm512_set1_ps(row[j * bj]);
