@@ -208,8 +208,14 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
       // Prints a checksum of the training state in DIR's checkpoint (tests compare runs with it).
       const fs::path ckpt = resolve_checkpoint(v);
       try {
-        const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
-        std::printf("trainer %016llx\n", static_cast<unsigned long long>(sb::fnv1a64(sections.at("trainer"))));
+        sb::CheckpointReader reader(ckpt);
+        std::uint64_t digest = sb::fnv1a64(std::string());
+        reader.read("trainer", [&](std::istream& is) {
+          std::vector<char> chunk(std::size_t(1) << 16);
+          while (is.read(chunk.data(), std::streamsize(chunk.size())) || is.gcount() > 0)
+            digest = sb::fnv1a64(chunk.data(), std::size_t(is.gcount()), digest);
+        });
+        std::printf("trainer %016llx\n", static_cast<unsigned long long>(digest));
         std::exit(0);
       } catch (const std::exception& e) {
         fail(program, e.what());
@@ -492,12 +498,16 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     }
   };
   if (resume) {
-    const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint_path(out)), checkpoint_path(out).string());
-    std::stringstream state(sections.at("trainer")), log(sections.at("results"));
-    sb::InputArchive ar(state), log_ar(log);
-    ar("trainer", trainer);
-    ar("rng", rng);
-    ar("eval_rng", eval_rng);
+    // Section by section from the file: the state is read once, into the trainer (no copy of the file).
+    sb::CheckpointReader reader(checkpoint_path(out));
+    reader.read("trainer", [&](std::istream& state) {
+      sb::InputArchive ar(state);
+      ar("trainer", trainer);
+      ar("rng", rng);
+      ar("eval_rng", eval_rng);
+    });
+    std::stringstream log(reader.text("results"));
+    sb::InputArchive log_ar(log);
     ResultsArchive<sb::InputArchive> results{log_ar};
     archive_results(results);
     std::printf("resumed from %s at iteration %ld\n", checkpoint_path(out).c_str(), long(trainer.iteration()));
@@ -533,11 +543,8 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     sb::write_file_atomically(fs::path(out) / "summary.json", s.dump(2) + "\n");
   };
   auto checkpoint = [&] {
-    std::stringstream state, log;
-    sb::OutputArchive ar(state), log_ar(log);
-    ar("trainer", trainer);
-    ar("rng", rng);
-    ar("eval_rng", eval_rng);
+    std::stringstream log;
+    sb::OutputArchive log_ar(log);
     const double before = elapsed_before;
     elapsed_before = elapsed();  // stored as the elapsed time at this checkpoint
     ResultsArchive<sb::OutputArchive> results{log_ar};
@@ -547,13 +554,21 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     // "config": the run's config.json (a resume rebuilds the trainer from it); "trainer": the
     // complete training state (identical for equal runs); "results": the log and timings, which
     // differ in their wall-clock fields.
-    // Streamed to the file from the moved-out payloads: no encoded copy of a state that holds every
-    // replay buffer (the peak memory of a checkpoint is the payload once, not four times).
-    std::vector<std::pair<std::string, std::string>> sections;
-    sections.emplace_back("config", config_text);
-    sections.emplace_back("trainer", std::move(state).str());
-    sections.emplace_back("results", std::move(log).str());
-    sb::write_checkpoint_atomically(checkpoint_path(out), sections);
+    // The state, which holds every replay buffer, is serialised straight into the file: a
+    // checkpoint costs a 64 KB buffer on top of the run's memory, not a copy of the state.
+    const std::string results_text = std::move(log).str();
+    sb::write_file_atomically(checkpoint_path(out), [&](std::ostream& os) {
+      sb::CheckpointStreamWriter writer(os, 3);
+      writer.section("config", config_text);
+      writer.section("trainer", [&](std::ostream& state) {
+        sb::OutputArchive ar(state);
+        ar("trainer", trainer);
+        ar("rng", rng);
+        ar("eval_rng", eval_rng);
+      });
+      writer.section("results", results_text);
+      writer.finish();
+    });
   };
   // One JSON line of training statistics per iteration, i.e. per block of updates: each loss and
   // gradient norm is the mean over the block's updates, *_max the largest gradient norm in it.
@@ -672,12 +687,11 @@ template <class Ex>
 int evaluate_only(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
                   const fs::path& ckpt, const std::string& out, sb::Index episodes, const std::string& config_text,
                   const std::string& export_file = "") {
-  const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
-  {
-    std::stringstream state(sections.at("trainer"));
+  sb::CheckpointReader reader(ckpt);
+  reader.read("trainer", [&](std::istream& state) {
     sb::InputArchive ar(state);
     ar("trainer", trainer);
-  }
+  });
   if (!export_file.empty()) export_policy(trainer, export_file);
   fs::create_directories(out);
   sb::Rng eval_rng(e.run.seed ^ 0x9e3779b97f4a7c15ULL);
@@ -725,9 +739,9 @@ int main(int argc, char** argv, const Ex& ex) {
   if (resume || eval_only) {
     ckpt = resume ? checkpoint_path(cli.resume) : resolve_checkpoint(cli.eval_only);
     try {
-      const auto sections = sb::decode_checkpoint(sb::read_file(ckpt), ckpt.string());
-      if (!sections.count("config")) throw std::runtime_error("it has no config section (written by an older version)");
-      doc = Json::parse(sections.at("config"));
+      sb::CheckpointReader reader(ckpt);
+      if (!reader.contains("config")) throw std::runtime_error("it has no config section (written by an older version)");
+      doc = Json::parse(reader.text("config"));
     } catch (const std::exception& e) {
       die(program, std::string("cannot ") + (resume ? "resume" : "evaluate") + " from '" + ckpt.string() + "': " + e.what());
     }

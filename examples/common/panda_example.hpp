@@ -306,9 +306,9 @@ inline std::string backend_from_args(int argc, char** argv, const std::string& f
       if (!in) return fallback;
       doc = Json::parse(in);
     } else if (!checkpoint.empty()) {
-      const auto sections = sb::decode_checkpoint(sb::read_file(checkpoint), checkpoint);
-      if (!sections.count("config")) return fallback;
-      doc = Json::parse(sections.at("config"));
+      sb::CheckpointReader reader(checkpoint);
+      if (!reader.contains("config")) return fallback;
+      doc = Json::parse(reader.text("config"));
     } else {
       return fallback;
     }

@@ -2,14 +2,15 @@
 // libFuzzer target for the checkpoint loader (built with SIMBELIEF_BUILD_FUZZERS=ON and clang).
 //
 // Each input is tried twice:
-//  1. as is: decode_checkpoint must refuse it (or accept it) without crashing; random bytes rarely
+//  1. as is: the loader must refuse it (or accept it) without crashing; random bytes rarely
 //     get past the magic number and the per-section FNV-1a checksums;
 //  2. with every section checksum recomputed (the layout is walked as far as it parses), so that
 //     mutations inside the payloads reach the archive readers and the full deserialization of a real
 //     MetaTrainer: names, tags, shapes, length fields and the trainer's own consistency checks.
-// A load may only end in SerializationError; any other exception, a crash, an overflow or an
-// allocation beyond the input's size is a finding. A state that loads must also be usable: one
-// training iteration runs on it.
+// The load takes the examples' path (CheckpointReader: the container scanned, then the trainer
+// section read through its own seekable window). A load may only end in SerializationError; any
+// other exception, a crash, an overflow or an allocation beyond the input's size is a finding. A
+// state that loads must also be usable: one training iteration runs on it.
 //
 // A custom mutator alternates libFuzzer's own mutations with structure-aware ones: it walks the
 // sections' archive entries and overwrites an integer field (a counter, a matrix shape, a vector
@@ -23,6 +24,7 @@
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -185,13 +187,16 @@ std::vector<std::size_t> integer_fields(const std::string& bytes) {
 }
 
 void load(const std::string& bytes) {
-  std::map<std::string, std::string> sections;
+  // The examples' path (CheckpointReader): the container checked as it streams past, then the
+  // trainer section read through its own seekable window on the same bytes.
+  sb::detail::MemoryInputBuffer source(bytes.data(), bytes.size());
+  std::vector<sb::detail::CheckpointSection> sections;
   try {
-    sections = sb::decode_checkpoint(bytes, "fuzz input");
+    sections = sb::detail::scan_checkpoint(source, bytes.size(), "fuzz input");
   } catch (const sb::SerializationError&) {
     return;
   }
-  const auto it = sections.find("trainer");
+  const auto it = std::find_if(sections.begin(), sections.end(), [](const auto& s) { return s.name == "trainer"; });
   if (it == sections.end()) return;
   // One real MetaTrainer of the checkpoint's shapes serves every input: a successful load overwrites
   // every serialized member, and a failed one is never used.
@@ -201,7 +206,8 @@ void load(const std::string& bytes) {
   }();
   sb::Rng rng{99}, eval_rng;
   try {
-    std::istringstream state(it->second);
+    sb::detail::SectionInputBuffer section(&source, it->offset, it->size);
+    std::istream state(&section);
     sb::InputArchive ar(state);
     ar("trainer", trainer);
     ar("rng", rng);
