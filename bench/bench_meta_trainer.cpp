@@ -81,6 +81,7 @@ static void BM_RLUpdate(benchmark::State& state) {
   Trainer::Config c = reference_config();
   c.batch_per_task = state.range(0) / 16;
   c.threads = state.range(1);
+  c.products = state.range(2) == 1 ? sb::ProductPrecision::bfloat16 : sb::ProductPrecision::float32;
   c.initial_rollouts = 2;
   Trainer trainer = make_trainer(c, rng);
   for (sb::Index t = 0; t < 80; ++t) trainer.collect_meta_episode(t, true, rng);
@@ -92,7 +93,14 @@ static void BM_RLUpdate(benchmark::State& state) {
   sb::bench::set_flop_counters(state, flops);  // peak: one core
   state.counters["gflop_per_update"] = flops * 1e-9;
 }
-BENCHMARK(BM_RLUpdate)->Args({4096, 1})->Args({4096, 2})->Args({1024, 1})->Args({1024, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: rows, threads, products (0 float32, 1 bfloat16: only where the build has AVX512-BF16).
+static void rl_update_args(benchmark::internal::Benchmark* b) {
+  for (const int rows : {4096, 1024})
+    for (const int threads : {1, 2})
+      for (int products = 0; products < (sb::detail::bf16_products_available ? 2 : 1); ++products)
+        b->Args({rows, threads, products});
+}
+BENCHMARK(BM_RLUpdate)->Apply(rl_update_args)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_CollectMetaEpisode(benchmark::State& state) {
   sb::Rng rng(2);
@@ -106,6 +114,7 @@ static void BM_ReferenceIteration(benchmark::State& state) {
   sb::Rng rng(3);
   Trainer::Config c = reference_config();
   c.threads = state.range(0);
+  c.products = state.range(1) == 1 ? sb::ProductPrecision::bfloat16 : sb::ProductPrecision::float32;
   Trainer trainer = make_trainer(c, rng);
   trainer.step(rng);  // the first iteration also fills the initial pool
   for (auto _ : state) trainer.step(rng);
@@ -116,6 +125,12 @@ static void BM_ReferenceIteration(benchmark::State& state) {
   // The RL updates' dense products against the 1-core peak (0.5 would be both cores at peak).
   state.counters["rl_fraction_of_peak"] = rl_update_flops(4096) * 1000 / s.rl_seconds / sb::bench::measured_peak_flops();
 }
-BENCHMARK(BM_ReferenceIteration)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+// Args: threads, products (0 float32, 1 bfloat16 where the build has AVX512-BF16).
+static void iteration_args(benchmark::internal::Benchmark* b) {
+  for (const int threads : {1, 2})
+    for (int products = 0; products < (sb::detail::bf16_products_available ? 2 : 1); ++products)
+      b->Args({threads, products});
+}
+BENCHMARK(BM_ReferenceIteration)->Apply(iteration_args)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 BENCHMARK_MAIN();

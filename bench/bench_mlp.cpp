@@ -68,11 +68,15 @@ BENCHMARK(BM_MLPChunkedPasses)
     ->Unit(benchmark::kMillisecond);
 
 // Args: out, in, rows, product (0 forward Y += W X, 1 weight gradient dW += dZ X^T, 2 input gradient
-// dX = W^T dZ), peer (0 gemm_accumulate, 1 Eigen's `noalias() +=` product, no blocking).
+// dX = W^T dZ), peer (0 gemm_accumulate, 1 Eigen's `noalias() +=` product, no blocking, 2 gemm_accumulate
+// on bfloat16 operands where the build has AVX512-BF16).
 static void BM_LayerProduct(benchmark::State& state) {
   const sb::Index out = state.range(0), in = state.range(1), rows = state.range(2);
   const int product = int(state.range(3));
   const bool eigen = state.range(4) == 1;
+  // peer 2: our kernel on bfloat16 operands (ProductPrecision::bfloat16)
+  const sb::detail::ProductPrecisionScope precision(state.range(4) == 2 ? sb::ProductPrecision::bfloat16
+                                                                          : sb::ProductPrecision::float32);
   sb::Rng rng(2);
   sb::Matrix<float> w(out, in), x(in, rows), dz(out, rows);
   sb::fill_standard_normal(w, rng);
@@ -96,14 +100,15 @@ static void BM_LayerProduct(benchmark::State& state) {
     }
     benchmark::ClobberMemory();
   }
-  state.SetLabel(eigen ? "eigen" : "gemm_accumulate");
+  state.SetLabel(eigen ? "eigen" : state.range(4) == 2 ? "gemm_accumulate bfloat16" : "gemm_accumulate");
   sb::bench::set_flop_counters(state, 2.0 * double(out) * double(in) * double(rows));
 }
 static void layer_shapes(benchmark::internal::Benchmark* b) {
   // The 128-wide critic/policy layers, a first layer, the 64/50-wide latent-model layers, a narrow head.
   for (const auto& [out, in] : std::vector<std::pair<int, int>>{{128, 128}, {128, 25}, {64, 50}, {20, 64}, {4, 128}})
     for (int product = 0; product < 3; ++product)
-      for (int peer = 0; peer < 2; ++peer) b->Args({out, in, 4096, product, peer});
+      for (int peer = 0; peer < (sb::detail::bf16_products_available ? 3 : 2); ++peer)
+        b->Args({out, in, 4096, product, peer});
 }
 BENCHMARK(BM_LayerProduct)->Apply(layer_shapes)->Unit(benchmark::kMicrosecond)->UseRealTime();
 

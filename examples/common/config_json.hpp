@@ -47,6 +47,8 @@ EXAMPLE_ENUM_NAMES(sb::Activation, {sb::Activation::identity, "identity"}, {sb::
                    {sb::Activation::elu, "elu"}, {sb::Activation::tanh, "tanh"}, {sb::Activation::sigmoid, "sigmoid"})
 EXAMPLE_ENUM_NAMES(sb::InitScheme, {sb::InitScheme::torch_default, "torch_default"}, {sb::InitScheme::rlkit, "rlkit"})
 EXAMPLE_ENUM_NAMES(sb::GRUInit, {sb::GRUInit::orthogonal, "orthogonal"}, {sb::GRUInit::torch_default, "torch_default"})
+EXAMPLE_ENUM_NAMES(sb::ProductPrecision, {sb::ProductPrecision::float32, "float32"},
+                   {sb::ProductPrecision::bfloat16, "bfloat16"})
 EXAMPLE_ENUM_NAMES(sb::OffsetMode, {sb::OffsetMode::none, "none"}, {sb::OffsetMode::outside, "outside"},
                    {sb::OffsetMode::inside, "inside"})
 EXAMPLE_ENUM_NAMES(sb::RewardDecoding, {sb::RewardDecoding::all_positions, "all_positions"},
@@ -155,7 +157,7 @@ void describe(V& v, C& c) {
   v("policy_buffer_capacity", c.policy_buffer_capacity); v("vae_buffer_capacity", c.vae_buffer_capacity);
   v("threads", c.threads); v("parallel_latent_min_rows", c.parallel_latent_min_rows);
   v("fix_reset_after_encode", c.fix_reset_after_encode); v("fix_warmup_actions", c.fix_warmup_actions);
-  v("fix_eval_prior", c.fix_eval_prior);
+  v("fix_eval_prior", c.fix_eval_prior); v("products", c.products);
 }
 // clang-format on
 

@@ -109,7 +109,7 @@ struct Cli {
   long episodes = -1;  ///< eval-only: episodes per meta-episode (-1: the trained N)
   std::string export_policy;
   // Config overrides given as flags (they replace the file's values).
-  std::optional<std::string> preset, ablation;
+  std::optional<std::string> preset, ablation, products;
   std::optional<std::uint64_t> seed;
   std::optional<long> iterations, eval_every, threads, rl_updates, vae_updates, checkpoint_every;
   bool dump_beliefs = false;
@@ -130,7 +130,8 @@ inline fs::path resolve_checkpoint(const std::string& path) {
                "       [--out DIR] [--overwrite] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
                "       [--config FILE] [--dump-config] [--dump-beliefs] [--checkpoint-every K] [--resume DIR]\n"
                "       [--eval-only CHECKPOINT|RUN_DIR [--episodes K]] [--checkpoint-digest DIR] [--export-policy FILE]\n"
-               "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n";
+               "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n"
+               "       [--products float32|bfloat16]   (precision of the RL updates' products; bfloat16 needs AVX512-BF16)\n";
   if (!env_usage.empty()) std::cerr << "       " << env_usage << "\n";
   std::exit(2);
 }
@@ -196,6 +197,9 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
       for (const auto& k : ablations()) ok = ok || v == k;
       if (!ok) fail(program, "invalid --ablation '" + v + "'");
       c.ablation = v;
+    } else if (flag == "--products") {
+      if (v != "float32" && v != "bfloat16") fail(program, "invalid --products '" + v + "' (float32 or bfloat16)");
+      c.products = v;
     } else if (flag == "--rl-updates") c.rl_updates = parse_long(program, flag, v, 0);
     else if (flag == "--vae-updates") c.vae_updates = parse_long(program, flag, v, 0);
     else if (flag == "--checkpoint-every") c.checkpoint_every = parse_long(program, flag, v, 1);
@@ -303,6 +307,8 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
   if (cli.vae_updates) e.trainer.vae_updates_per_iteration = *cli.vae_updates;
   if (cli.threads) e.trainer.threads = *cli.threads;
   else if (!doc) e.trainer.threads = 2;
+  if (cli.products)
+    e.trainer.products = *cli.products == "bfloat16" ? sb::ProductPrecision::bfloat16 : sb::ProductPrecision::float32;
   for (const auto& [flag, values] : cli.env_values) {
     try {
       ex.apply_env_flag(flag, values, e.env);
@@ -746,10 +752,10 @@ int main(int argc, char** argv, const Ex& ex) {
       die(program, std::string("cannot ") + (resume ? "resume" : "evaluate") + " from '" + ckpt.string() + "': " + e.what());
     }
     what = "in checkpoint " + ckpt.string();
-    if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
+    if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                    cli.vae_updates || cli.dump_beliefs || !cli.env_values.empty() || !cli.out.empty()))
       die(program, "--resume takes the run's configuration from its checkpoint; only --threads and --checkpoint-every may be given");
-    if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates ||
+    if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                       cli.vae_updates || cli.checkpoint_every))
       die(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
                     "--overwrite, --dump-beliefs, --export-policy and the environment's OOD flags may be given");

@@ -8,11 +8,14 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <thread>
 #include <tuple>
+#include <vector>
 
 #include "support/allocation_counter.hpp"
 #include "support/gradcheck.hpp"
@@ -384,12 +387,112 @@ TEST_CASE("gemm_accumulate: float products of every operand layout against doubl
   CHECK(checked == 11 * 7 * 5);
 }
 
+#if defined(SIMBELIEF_DETAIL_BF16_GEMM)
+namespace mlp_test {
+// The bfloat16 rounding of x as the instruction does it: round to nearest even, denormals to a
+// signed zero, NaN kept quiet (written out by hand so that the test does not use the kernel's code).
+float bfloat16_round(float x) {
+  std::uint32_t u;
+  std::memcpy(&u, &x, 4);
+  if ((u & 0x7F800000u) == 0) u &= 0x80000000u;
+  else if ((u & 0x7FFFFFFFu) > 0x7F800000u) u |= 0x00400000u;
+  else u += 0x7FFFu + ((u >> 16) & 1u);
+  u &= 0xFFFF0000u;
+  std::memcpy(&x, &u, 4);
+  return x;
+}
+}  // namespace mlp_test
+
+TEST_CASE("gemm_accumulate with bfloat16 products: bfloat16 operands summed in float, the same bits for every layout, "
+          "lane and cut") {
+  // Against the double product of the bfloat16-rounded operands, within float summation error
+  // (k + 4 roundings of 2^-24 of the sum of |terms|); every operand layout (each packs differently)
+  // and every column cut must give the same bits, because each element is summed in one fixed order.
+  sb::Rng rng(23);
+  int checked = 0;
+  for (sb::Index m : {4, 10, 16, 17, 33, 128})
+    for (sb::Index k : {1, 2, 7, 256, 257, 600})
+      for (sb::Index n : {2, 13, 40, 200}) {
+        CAPTURE(m);
+        CAPTURE(k);
+        CAPTURE(n);
+        sb::Matrix<float> a(m, k), b(k, n), c0(m, n);
+        sb::fill_standard_normal(a, rng);
+        sb::fill_standard_normal(b, rng);
+        sb::fill_standard_normal(c0, rng);
+        a(0, 0) = 1e-39f;  // a float denormal: the instruction reads it as 0
+        const sb::Matrix<float> a_t = a.transpose(), b_t = b.transpose();
+        const Eigen::MatrixXd ar = a.unaryExpr(&mlp_test::bfloat16_round).cast<double>(),
+                              br = b.unaryExpr(&mlp_test::bfloat16_round).cast<double>();
+        const Eigen::MatrixXd exact = c0.cast<double>() + ar * br;
+        const Eigen::MatrixXd bound = c0.cast<double>().cwiseAbs() + ar.cwiseAbs() * br.cwiseAbs();
+        sb::Matrix<float> plain = c0, lhs_t = c0, rhs_t = c0, both_t = c0, fp32 = c0;
+        sb::detail::gemm_accumulate(fp32, a, b);
+        {
+          const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
+          sb::detail::gemm_accumulate(plain, a, b);
+          sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b);
+          sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose());
+          sb::detail::gemm_accumulate(both_t, a_t.transpose(), b_t.transpose());
+        }
+        const double worst = ((plain.cast<double>() - exact).cwiseAbs().array() /
+                              (double(k + 4) * 0x1p-24 * bound.array() + 1e-300)).maxCoeff();
+        CHECK(worst <= 1.0);
+        CHECK(lhs_t == plain);
+        CHECK(rhs_t == plain);
+        CHECK(both_t == plain);
+        if (k >= 7) CHECK(fp32 != plain);  // the precision was applied
+        if (n >= 40) {  // two column halves, one after the other: the bits of the whole
+          sb::Matrix<float> halves = c0;
+          const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
+          auto left = halves.leftCols(n / 2);
+          auto right = halves.rightCols(n - n / 2);
+          sb::detail::gemm_accumulate(left, a, b.leftCols(n / 2));
+          sb::detail::gemm_accumulate(right, a, b.rightCols(n - n / 2));
+          CHECK(halves == plain);
+        }
+        ++checked;
+      }
+  CHECK(checked == 6 * 6 * 4);
+
+  // NaN and infinity go through; the precision scope is per thread and the lane takes it with each job.
+  sb::Matrix<float> a = sb::Matrix<float>::Ones(8, 4), b = sb::Matrix<float>::Ones(4, 3), c = sb::Matrix<float>::Zero(8, 3);
+  a(1, 2) = std::numeric_limits<float>::quiet_NaN();
+  a(2, 0) = std::numeric_limits<float>::infinity();
+  {
+    const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
+    sb::detail::gemm_accumulate(c, a, b);
+    sb::detail::WorkerLane lane;
+    sb::Matrix<float> big_a(64, 300), big_b(300, 1024);
+    sb::fill_standard_normal(big_a, rng);
+    sb::fill_standard_normal(big_b, rng);
+    sb::Matrix<float> here = sb::Matrix<float>::Zero(64, 1024), there = here;
+    sb::detail::gemm_accumulate(here, big_a, big_b);
+    REQUIRE(lane.try_claim());
+    auto job = [&] { sb::detail::gemm_accumulate(there, big_a, big_b); };
+    lane.post(job);
+    lane.wait();
+    CHECK(there == here);
+  }
+  CHECK(std::isnan(c(1, 0)));
+  CHECK(std::isinf(c(2, 1)));
+  CHECK(c(0, 0) == 4.0f);
+  CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);
+}
+#endif
+
 TEST_CASE("dense_forward / dense_backward_input: the fused bias, ReLU and derivative stores give the bits of separate passes") {
   // dense.hpp fuses the bias fill, ReLU and the layer below's ReLU/ELU derivative into our own
   // kernel's stores; each must equal the unfused sequence bit for bit, at row and column tails,
   // several blocks deep, in two column halves (n >= 512), and for -0 and NaN inputs.
-  sb::Rng rng(33);
+  // The same holds for the bfloat16 kernel's stores (ProductPrecision::bfloat16, where the build has it).
+  std::vector<sb::ProductPrecision> precisions{sb::ProductPrecision::float32};
+  if constexpr (sb::detail::bf16_products_available) precisions.push_back(sb::ProductPrecision::bfloat16);
   int checked = 0;
+  for (const sb::ProductPrecision precision : precisions) {
+  CAPTURE(int(precision));
+  const sb::detail::ProductPrecisionScope scope(precision);
+  sb::Rng rng(33);
   for (sb::Index m : {5, 16, 37, 64})
     for (sb::Index k : {3, 128, 300})
       for (sb::Index n : {2, 13, 700}) {
@@ -438,5 +541,6 @@ TEST_CASE("dense_forward / dense_backward_input: the fused bias, ReLU and deriva
         CHECK(ungated == plain);
         ++checked;
       }
-  CHECK(checked == 4 * 3 * 3);
+  }
+  CHECK(checked == 4 * 3 * 3 * int(precisions.size()));
 }

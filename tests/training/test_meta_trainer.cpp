@@ -7,7 +7,9 @@
 #include <simbelief/core/serialization.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -66,6 +68,14 @@ TEST_CASE("MetaTrainer: iteration bookkeeping and invalid configuration") {
   CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: meta_batch must be >= 1, got 0",
                        sb::ConfigError);
   bad = tiny_config();
+  bad.products = sb::ProductPrecision::bfloat16;
+  if constexpr (sb::detail::bf16_products_available) {
+    CHECK_NOTHROW(Trainer(small_tasks(rng), bad, rng));
+  } else {
+    CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng),
+                         doctest::Contains("MetaTrainer::Config: products bfloat16 needs a build"), sb::ConfigError);
+  }
+  bad = tiny_config();
   bad.threads = 3;
   CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: threads must be 1 or 2, got 3",
                        sb::ConfigError);
@@ -95,9 +105,10 @@ TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads")
 
 TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 threads (second-core lane), "
           "with or without the next batch drawn beside the actor step") {
-  auto run = [](sb::Index threads, bool draw_next) {
+  auto run = [](sb::Index threads, bool draw_next, sb::ProductPrecision products = sb::ProductPrecision::float32) {
     sb::Rng rng(31);
     auto c = tiny_config();
+    c.products = products;
     c.agent.policy.net = {.hidden = {64, 64}};
     c.agent.critic.net = {.hidden = {64, 64}};
     c.learner.latent_belief_hidden = {64};
@@ -121,6 +132,15 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 thr
   CHECK(one == two);
   CHECK(run(1, true) == one);
   CHECK(run(2, true) == one);
+  if constexpr (sb::detail::bf16_products_available) {
+    // bfloat16 products: applied (other bits), and the lane takes the precision with each job, so
+    // the thread count still changes nothing.
+    const auto bf1 = run(1, false, sb::ProductPrecision::bfloat16), bf2 = run(2, true, sb::ProductPrecision::bfloat16);
+    CHECK(bf1 == bf2);
+    CHECK(bf1 != one);
+    CHECK(std::all_of(bf1.begin(), bf1.end(), [](float v) { return std::isfinite(v); }));
+    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);  // the scope ended
+  }
 }
 
 TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Basic types: Index, Rng, Matrix<S>, Vector<S>, ConstMatrixRef<S>, Dims.
+/// @brief Basic types: Index, Rng, Matrix<S>, Vector<S>, ConstMatrixRef<S>, Dims, ProductPrecision.
 ///
 /// Layout rule used everywhere in simbelief: **one sample per column**. A batch of B observations of
 /// dimension d is a d x B matrix; a row vector of B values (rewards, log-probs) is a 1 x B matrix.
@@ -30,6 +30,14 @@ using MatrixRef = Eigen::Ref<Matrix<S>>;
 struct Dims {
   Index obs = 0;  ///< observation (network input) dimension
   Index act = 0;  ///< action dimension
+};
+
+/// Precision of the dense products (the layers' matrix products) inside training updates.
+enum class ProductPrecision {
+  float32,   ///< float operands and sums: the reference code's arithmetic (default)
+  bfloat16,  ///< operands rounded to bfloat16 (8 significant bits), sums in float, as mixed-precision
+             ///< training does: about twice the product throughput on CPUs with AVX512-BF16. Weights,
+             ///< gradients, optimizer state and every element-wise pass stay float.
 };
 
 }  // namespace simbelief

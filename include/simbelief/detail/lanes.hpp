@@ -9,6 +9,8 @@
 /// after the other on one thread, or side by side on two. A lane is bound to the calling thread with
 /// LaneScope; code running on the lane itself sees no lane, so nothing nests.
 #pragma once
+#include <simbelief/detail/product_precision.hpp>
+
 #include <Eigen/Core>
 
 #include <atomic>
@@ -83,6 +85,7 @@ class WorkerLane {
 
   void post_claimed(void* context, void (*invoke)(void*)) {
     context_ = context;
+    precision_ = thread_product_precision();  // the job's products run as the caller's would
     invoke_ = invoke;
     ticket_ = posted_.load() + 1;
     state_.store(posted);
@@ -103,6 +106,7 @@ class WorkerLane {
       if (stop_) return;
       int expected = posted;
       if (state_.compare_exchange_strong(expected, running)) {  // not taken back by the caller
+        thread_product_precision() = precision_;
         try {
           invoke_(context_);
         } catch (...) {
@@ -122,6 +126,7 @@ class WorkerLane {
   std::uint64_t ticket_ = 0;
   void* context_ = nullptr;
   void (*invoke_)(void*) = nullptr;
+  ProductPrecision precision_ = ProductPrecision::float32;
   std::exception_ptr error_;
   bool stop_ = false;
   std::thread thread_;

@@ -130,6 +130,11 @@ class MetaTrainer {
     bool fix_reset_after_encode = false;    ///< B4 fix: zero h after, not before, the last transition
     bool fix_warmup_actions = false;        ///< B5 fix: warm-up actions uniform in [-1, 1]
     bool fix_eval_prior = false;            ///< B8 fix: evaluation starts b_l at psi_l(0)
+    /// Precision of the RL updates' dense products (SAC and the latent losses): float32 is the
+    /// reference code's arithmetic; bfloat16 rounds the products' operands to bfloat16 and sums in
+    /// float (needs AVX512-BF16; weights, gradients and everything element-wise stay float). Not
+    /// the VAE updates, acting or evaluation.
+    ProductPrecision products = ProductPrecision::float32;
   };
 
   MetaTrainer(Tasks tasks, Config config, Rng& rng)
@@ -337,6 +342,9 @@ class MetaTrainer {
                     c.rl_updates_per_iteration);
     detail::require(c.vae_updates_per_iteration >= 0, where, "vae_updates_per_iteration", "must be >= 0",
                     c.vae_updates_per_iteration);
+    detail::require(c.products == ProductPrecision::float32 || detail::bf16_products_available, where, "products",
+                    "bfloat16 needs a build whose target has AVX512-BF16 (e.g. -march=native on AMD Zen 4/5 or Intel "
+                    "Sapphire Rapids), and this build has not", "bfloat16");
     detail::require(c.meta_batch >= 1, where, "meta_batch", "must be >= 1", c.meta_batch);
     detail::require(c.batch_per_task >= 1, where, "batch_per_task", "must be >= 1", c.batch_per_task);
     detail::require(c.vae_sequences_per_task >= 1, where, "vae_sequences_per_task", "must be >= 1",
@@ -452,6 +460,7 @@ class MetaTrainer {
     // (detail/lanes.hpp); the cut depends only on shapes, so the results do not depend on it.
     if (config_.threads > 1 && !lane_) lane_ = std::make_unique<detail::WorkerLane>();
     detail::LaneScope lane_scope(config_.threads > 1 ? lane_.get() : nullptr);
+    detail::ProductPrecisionScope precision_scope(config_.products);  // the lane takes it with each job
     Batch<S>& agent_batch = agent_batches_[current_batch_];
     if (!batch_drawn_) draw_batch(rng, agent_batch);
     batch_drawn_ = false;
