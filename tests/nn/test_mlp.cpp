@@ -119,22 +119,30 @@ TEST_CASE("MLP: copies are deep and the parameter vector may be swapped in") {
 }
 
 TEST_CASE("MLP: no allocation after the first call on a batch shape") {
-  sb::Rng rng(2);
-  sb::MLP net(23, 2, {.hidden = {128, 128}}, rng);
-  sb::Matrix<float> x = sb::Matrix<float>::Random(23, 256), dy = sb::Matrix<float>::Random(2, 256);
-  net.forward(x);
-  net.backward(dy);
-  net.predict(x);
-  net.backward_input(dy);
-  sb::test::AllocationScope scope;
-  for (int i = 0; i < 3; ++i) {
+  // With bfloat16 products too (where the build has them): their packing scratch grows on the first
+  // call, then stays.
+  std::vector<sb::ProductPrecision> precisions{sb::ProductPrecision::float32};
+  if constexpr (sb::detail::bf16_products_available) precisions.push_back(sb::ProductPrecision::bfloat16);
+  for (const sb::ProductPrecision precision : precisions) {
+    CAPTURE(int(precision));
+    const sb::detail::ProductPrecisionScope products(precision);
+    sb::Rng rng(2);
+    sb::MLP net(23, 2, {.hidden = {128, 128}}, rng);
+    sb::Matrix<float> x = sb::Matrix<float>::Random(23, 256), dy = sb::Matrix<float>::Random(2, 256);
     net.forward(x);
     net.backward(dy);
-    net.backward_input(dy);
-    net.backward_parameters(dy);
     net.predict(x);
+    net.backward_input(dy);
+    sb::test::AllocationScope scope;
+    for (int i = 0; i < 3; ++i) {
+      net.forward(x);
+      net.backward(dy);
+      net.backward_input(dy);
+      net.backward_parameters(dy);
+      net.predict(x);
+    }
+    CHECK(scope.count() == 0);
   }
-  CHECK(scope.count() == 0);
 }
 
 TEST_CASE("init: rlkit ranges (spec §9 item 14), torch default, orthogonal") {

@@ -36,8 +36,9 @@ struct Dims {
 enum class ProductPrecision {
   float32,   ///< float operands and sums: the reference code's arithmetic (default)
   bfloat16,  ///< operands rounded to bfloat16 (8 significant bits), sums in float, as mixed-precision
-             ///< training does: about twice the product throughput on CPUs with AVX512-BF16. Weights,
-             ///< gradients, optimizer state and every element-wise pass stay float.
+             ///< training does: up to 1.7x the product throughput on CPUs with AVX512-BF16 (bench_mlp).
+             ///< Weights, gradients, optimizer state and every element-wise pass stay float, and so do
+             ///< products of one column or fewer than 4 rows (acting, the critics' 1-row heads).
 };
 
 }  // namespace simbelief

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief Private: matrix products that never touch the heap, on our own AVX-512 float kernel where
-/// the build has AVX-512F (own_gemm below) and on Eigen's GEMM otherwise.
+/// the build has AVX-512F (own_gemm below) and on Eigen's GEMM otherwise; on bfloat16 operands
+/// (bf16_gemm) where the thread's ProductPrecision asks for it and the build has AVX512-BF16.
 ///
 /// Eigen's GEMM takes its packing scratch from the heap once a block exceeds
 /// EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by default), which a 128-wide layer at batch 1024 (float)
