@@ -128,6 +128,49 @@ inline __m512 finish(__m512 old, __m512 acc, const Epilogue& ep, bool first, boo
   return v;
 }
 
+/// In the last block along k, at step p < N of the micro-kernel: fetch column p's output lines (written,
+/// and read when accumulating) and the gate's (read), so that the stores do not wait on them.
+template <int V>
+[[gnu::always_inline]] inline void prefetch_store_lines(Index p, float* c, Index ldc, const Epilogue& ep) {
+  __builtin_prefetch(c + p * ldc, 1);
+  if (V > 1) __builtin_prefetch(c + p * ldc + 16, 1);
+  if (ep.gate != nullptr) {
+    __builtin_prefetch(ep.gate + p * ep.gate_ld, 0);
+    if (V > 1) __builtin_prefetch(ep.gate + p * ep.gate_ld + 16, 0);
+  }
+}
+
+/// Stores a tile's accumulators: c = old + acc (old = 0 with `assign`), or the fused stores of `ep`.
+template <int V, int N>
+[[gnu::always_inline]] inline void store_tile(__m512 (&acc)[V][N], float* c, Index ldc, __mmask16 tail, bool assign,
+                                              const Epilogue& ep, bool first, bool last) {
+  if (ep.empty()) {
+#pragma GCC unroll 12
+    for (int j = 0; j < N; ++j)
+#pragma GCC unroll 2
+      for (int v = 0; v < V; ++v) {
+        float* out = c + j * ldc + 16 * v;
+        if (v + 1 == V) {
+          const __m512 old = assign ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(tail, out);
+          _mm512_mask_storeu_ps(out, tail, _mm512_add_ps(old, acc[v][j]));
+        } else {
+          _mm512_storeu_ps(out, _mm512_add_ps(assign ? _mm512_setzero_ps() : _mm512_loadu_ps(out), acc[v][j]));
+        }
+      }
+    return;
+  }
+  const bool skip_load = assign || (first && ep.bias != nullptr);
+#pragma GCC unroll 12
+  for (int j = 0; j < N; ++j)
+#pragma GCC unroll 2
+    for (int v = 0; v < V; ++v) {
+      float* out = c + j * ldc + 16 * v;
+      const __mmask16 mask = v + 1 == V ? tail : __mmask16(0xFFFF);
+      const __m512 old = skip_load ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, out);
+      _mm512_mask_storeu_ps(out, mask, finish(old, acc[v][j], ep, first, last, 16 * v, j, mask));
+    }
+}
+
 /// C[0:16*V, 0:N] += A[0:16*V, 0:k] * B[0:k, 0:N]; the last of the V row vectors is masked by `tail`.
 template <int V, int N>
 inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
@@ -160,16 +203,7 @@ inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Ind
 #pragma GCC unroll 12
       for (int j = 0; j < N; ++j) _mm_prefetch(reinterpret_cast<const char*>(row + (N + j) * bj), _MM_HINT_T0);
     }
-    if (p < N && last) {
-      // The stores' lines (written, and read when accumulating) and the gate's (read), one column
-      // per step, so that the epilogue does not wait on them.
-      __builtin_prefetch(c + p * ldc, 1);
-      if (V > 1) __builtin_prefetch(c + p * ldc + 16, 1);
-      if (ep.gate != nullptr) {
-        __builtin_prefetch(ep.gate + p * ep.gate_ld, 0);
-        if (V > 1) __builtin_prefetch(ep.gate + p * ep.gate_ld + 16, 0);
-      }
-    }
+    if (p < N && last) prefetch_store_lines<V>(p, c, ldc, ep);
 #pragma GCC unroll 12
     for (int j = 0; j < N; ++j) {
       const __m512 entry = _mm512_set1_ps(row[j * bj]);
@@ -177,31 +211,7 @@ inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Ind
       for (int v = 0; v < V; ++v) acc[v][j] = _mm512_fmadd_ps(column[v], entry, acc[v][j]);
     }
   }
-  if (ep.empty()) {
-#pragma GCC unroll 12
-    for (int j = 0; j < N; ++j)
-#pragma GCC unroll 2
-      for (int v = 0; v < V; ++v) {
-        float* out = c + j * ldc + 16 * v;
-        if (v + 1 == V) {
-          const __m512 old = assign ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(tail, out);
-          _mm512_mask_storeu_ps(out, tail, _mm512_add_ps(old, acc[v][j]));
-        } else {
-          _mm512_storeu_ps(out, _mm512_add_ps(assign ? _mm512_setzero_ps() : _mm512_loadu_ps(out), acc[v][j]));
-        }
-      }
-    return;
-  }
-  const bool skip_load = assign || (first && ep.bias != nullptr);
-#pragma GCC unroll 12
-  for (int j = 0; j < N; ++j)
-#pragma GCC unroll 2
-    for (int v = 0; v < V; ++v) {
-      float* out = c + j * ldc + 16 * v;
-      const __mmask16 mask = v + 1 == V ? tail : __mmask16(0xFFFF);
-      const __m512 old = skip_load ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, out);
-      _mm512_mask_storeu_ps(out, mask, finish(old, acc[v][j], ep, first, last, 16 * v, j, mask));
-    }
+  store_tile<V, N>(acc, c, ldc, tail, assign, ep, first, last);
 }
 
 template <int V, int... N>
@@ -414,14 +424,7 @@ inline void micro_kernel(Index kp, const std::uint32_t* a, const std::uint32_t* 
 #pragma GCC unroll 12
       for (int j = 0; j < N; ++j) _mm_prefetch(reinterpret_cast<const char*>(pairs + (N + j) * bj), _MM_HINT_T0);
     }
-    if (q < N && last) {  // the stores' and the gate's lines, as in own_gemm
-      __builtin_prefetch(c + q * ldc, 1);
-      if (V > 1) __builtin_prefetch(c + q * ldc + 16, 1);
-      if (ep.gate != nullptr) {
-        __builtin_prefetch(ep.gate + q * ep.gate_ld, 0);
-        if (V > 1) __builtin_prefetch(ep.gate + q * ep.gate_ld + 16, 0);
-      }
-    }
+    if (q < N && last) own_gemm::prefetch_store_lines<V>(q, c, ldc, ep);
 #pragma GCC unroll 12
     for (int j = 0; j < N; ++j) {
       const __m512bh entry = (__m512bh)_mm512_set1_epi32(int(pairs[j * bj]));
@@ -429,18 +432,7 @@ inline void micro_kernel(Index kp, const std::uint32_t* a, const std::uint32_t* 
       for (int v = 0; v < V; ++v) acc[v][j] = _mm512_dpbf16_ps(acc[v][j], column[v], entry);
     }
   }
-  const bool skip_load = assign || (first && ep.bias != nullptr);
-#pragma GCC unroll 12
-  for (int j = 0; j < N; ++j)
-#pragma GCC unroll 2
-    for (int v = 0; v < V; ++v) {
-      float* out = c + j * ldc + 16 * v;
-      const __mmask16 mask = v + 1 == V ? tail : __mmask16(0xFFFF);
-      const __m512 old = skip_load ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(mask, out);
-      _mm512_mask_storeu_ps(out, mask,
-                            ep.empty() ? _mm512_add_ps(old, acc[v][j])
-                                       : own_gemm::finish(old, acc[v][j], ep, first, last, 16 * v, j, mask));
-    }
+  own_gemm::store_tile<V, N>(acc, c, ldc, tail, assign, ep, first, last);
 }
 
 template <int V, int... N>
