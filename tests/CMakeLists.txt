@@ -85,7 +85,7 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   # Label "slow" (skipped by the test preset and CI): the fast preset's full seed-1 run must reach
   # the acceptance success of docs/results.md.
   add_test(NAME fast_preset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fast_preset.sh $<TARGET_FILE:point_robot_sparse>)
-  set_tests_properties(fast_preset PROPERTIES LABELS slow TIMEOUT 2400)
+  set_tests_properties(fast_preset PROPERTIES LABELS slow TIMEOUT 3600)
 endif()
 
 # MuJoCo task suites (only with -DSIMBELIEF_WITH_MUJOCO=ON): their own runner, ctest label "mujoco",

@@ -1,19 +1,34 @@
 #!/usr/bin/env bash
-# The headline acceptance run (label `slow`, not in the default run): the `fast` preset, seed 1,
-# 2 threads, the full 250 iterations with the OOD sets of docs/results.md; its final eval success must
-# reach 0.9 (a random policy reaches about 0.3, see the `learning` test). About 10 minutes on 2 cores.
+# The headline acceptance run (label `slow`, not in the default run), exactly as the acceptance
+# states it: the `fast` preset, seeds 1, 2, 3, 2 threads, the full 250 iterations with the OOD sets of
+# docs/results.md, one run at a time; the mean final eval success over the three seeds must reach 0.9
+# and each run must take at most 20 minutes (a random policy reaches about 0.3, see the `learning`
+# test). Each seed's figures are printed. About 26 minutes on 2 cores (8.6 minutes per run).
 # Usage: fast_preset.sh EXAMPLE_BINARY
 set -euo pipefail
 bin="$1"
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-"$bin" --preset fast --seed 1 --threads 2 --out "$dir/run" --ood-radius 1.1 --ood-radius 1.2 | tee "$dir/run.log"
-python3 - "$dir/run/summary.json" <<"PY"
-import json, sys
-s = json.load(open(sys.argv[1]))
-print(f"fast preset, seed 1: iterations {s['iterations']}, eval success {s['eval_success']:.2f}, "
-      f"train success {s['train_success']:.2f}, OOD {s['ood']}, {s['wall_seconds']:.0f} s")
-ok = s["iterations"] == 250 and s["eval_success"] >= 0.9
-print("1 passed, 0 failed" if ok else "FAIL: final eval success below 0.9")
-sys.exit(not ok)
+for seed in 1 2 3; do
+  "$bin" --preset fast --seed "$seed" --threads 2 --out "$dir/s$seed" --ood-radius 1.1 --ood-radius 1.2 \
+    | tee "$dir/s$seed.log"
+done
+python3 - "$dir" <<"PY"
+import json, statistics, sys
+runs = [json.load(open(f"{sys.argv[1]}/s{seed}/summary.json")) for seed in (1, 2, 3)]
+for seed, s in zip((1, 2, 3), runs):
+    print(f"fast preset, seed {seed}: iterations {s['iterations']}, eval success {s['eval_success']:.2f}, "
+          f"train success {s['train_success']:.2f}, OOD {s['ood']}, {s['wall_seconds']:.0f} s")
+success = [s["eval_success"] for s in runs]
+mean, spread = statistics.mean(success), statistics.stdev(success)
+print(f"mean final eval success {mean:.3f} +- {spread:.3f} (seeds 1, 2, 3)")
+failures = []
+if any(s["iterations"] != 250 for s in runs):
+    failures.append("a run did not reach 250 iterations")
+if mean < 0.9:
+    failures.append(f"mean final eval success {mean:.3f} below 0.9")
+if any(s["wall_seconds"] > 1200 for s in runs):
+    failures.append("a run took more than 20 minutes")
+print("1 passed, 0 failed" if not failures else "FAIL: " + "; ".join(failures))
+sys.exit(bool(failures))
 PY
