@@ -196,8 +196,8 @@ void load(const std::string& bytes) {
   } catch (const sb::SerializationError&) {
     return;
   }
-  const auto it = std::find_if(sections.begin(), sections.end(), [](const auto& s) { return s.name == "trainer"; });
-  if (it == sections.end()) return;
+  const sb::detail::CheckpointSection* trainer_section = sb::detail::find_section(sections, "trainer");
+  if (trainer_section == nullptr) return;
   // One real MetaTrainer of the checkpoint's shapes serves every input: a successful load overwrites
   // every serialized member, and a failed one is never used.
   static Trainer trainer = [] {
@@ -206,7 +206,7 @@ void load(const std::string& bytes) {
   }();
   sb::Rng rng{99}, eval_rng;
   try {
-    sb::detail::SectionInputBuffer section(&source, it->offset, it->size);
+    sb::detail::SectionInputBuffer section(&source, trainer_section->offset, trainer_section->size);
     std::istream state(&section);
     sb::InputArchive ar(state);
     ar("trainer", trainer);

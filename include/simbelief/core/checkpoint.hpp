@@ -204,6 +204,14 @@ struct CheckpointSection {
   std::uint64_t offset = 0, size = 0;
 };
 
+/// The section called `name` among `sections` (the names are unique: scan_checkpoint refuses a
+/// repeated one), or nullptr.
+inline const CheckpointSection* find_section(const std::vector<CheckpointSection>& sections, const std::string& name) {
+  for (const auto& s : sections)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
 /// Parses a checkpoint of `total` bytes from `src` (at its start), checking the structure and every
 /// section's checksum as it streams past; `what` names the source in errors.
 /// @throws SerializationError on a wrong magic, a version mismatch, truncation or a bad checksum.
@@ -237,8 +245,7 @@ inline std::vector<CheckpointSection> scan_checkpoint(std::streambuf& src, std::
     take(&size, 8, "a section length");
     take(&sum, 8, "a section checksum");
     if (size > total - pos) fail("section '" + name + "' is truncated");
-    for (const auto& s : sections)
-      if (s.name == name) fail("section '" + name + "' appears twice");
+    if (find_section(sections, name) != nullptr) fail("section '" + name + "' appears twice");
     std::uint64_t hash = fnv1a64(name);
     for (std::uint64_t left = size; left > 0;) {
       const std::size_t n = std::size_t(std::min<std::uint64_t>(left, chunk.size()));
@@ -357,9 +364,7 @@ class CheckpointReader {
     if (ec) throw SerializationError("cannot read the size of " + what_ + ": " + ec.message());
     sections_ = detail::scan_checkpoint(*file_.rdbuf(), total, what_);
   }
-  bool contains(const std::string& name) const {
-    return std::any_of(sections_.begin(), sections_.end(), [&](const auto& s) { return s.name == name; });
-  }
+  bool contains(const std::string& name) const { return detail::find_section(sections_, name) != nullptr; }
   /// A whole section as a string (small sections: the config, the results log).
   std::string text(const std::string& name) {
     const detail::CheckpointSection& s = seek(name);
@@ -380,14 +385,12 @@ class CheckpointReader {
 
  private:
   const detail::CheckpointSection& seek(const std::string& name) {
-    for (const auto& s : sections_)
-      if (s.name == name) {
-        if (file_.rdbuf()->pubseekpos(std::streampos(std::streamoff(s.offset)), std::ios::in) ==
-            std::streampos(std::streamoff(-1)))
-          throw SerializationError("checkpoint " + what_ + ": cannot seek to section '" + name + "'");
-        return s;
-      }
-    throw SerializationError("checkpoint " + what_ + ": it has no section '" + name + "'");
+    const detail::CheckpointSection* s = detail::find_section(sections_, name);
+    if (s == nullptr) throw SerializationError("checkpoint " + what_ + ": it has no section '" + name + "'");
+    if (file_.rdbuf()->pubseekpos(std::streampos(std::streamoff(s->offset)), std::ios::in) ==
+        std::streampos(std::streamoff(-1)))
+      throw SerializationError("checkpoint " + what_ + ": cannot seek to section '" + name + "'");
+    return *s;
   }
   std::string what_;
   std::ifstream file_;
