@@ -82,8 +82,8 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(plots sweep PROPERTIES TIMEOUT 600)
-  # Label "slow" (skipped by the test preset and CI): the fast preset's full seed-1 run must reach
-  # the acceptance success of docs/results.md.
+  # Label "slow" (skipped by the test preset and CI): the fast preset's full runs of seeds 1-3 must
+  # reach the acceptance of docs/results.md (mean final eval success >= 0.9, each run <= 20 min).
   add_test(NAME fast_preset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fast_preset.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(fast_preset PROPERTIES LABELS slow TIMEOUT 3600)
 endif()

@@ -3,25 +3,27 @@
 # states it: the `fast` preset, seeds 1, 2, 3, 2 threads, the full 250 iterations with the OOD sets of
 # docs/results.md, one run at a time; the mean final eval success over the three seeds must reach 0.9
 # and each run must take at most 20 minutes (a random policy reaches about 0.3, see the `learning`
-# test). Each seed's figures are printed. About 26 minutes on 2 cores (8.6 minutes per run).
+# test). Each seed's figures are printed. About 19 minutes on 2 cores (6.1-6.2 minutes per run).
 # Usage: fast_preset.sh EXAMPLE_BINARY
 set -euo pipefail
 bin="$1"
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-for seed in 1 2 3; do
+seeds=(1 2 3)
+for seed in "${seeds[@]}"; do
   "$bin" --preset fast --seed "$seed" --threads 2 --out "$dir/s$seed" --ood-radius 1.1 --ood-radius 1.2 \
     | tee "$dir/s$seed.log"
 done
-python3 - "$dir" <<"PY"
+python3 - "$dir" "${seeds[@]}" <<"PY"
 import json, statistics, sys
-runs = [json.load(open(f"{sys.argv[1]}/s{seed}/summary.json")) for seed in (1, 2, 3)]
-for seed, s in zip((1, 2, 3), runs):
+seeds = sys.argv[2:]
+runs = [json.load(open(f"{sys.argv[1]}/s{seed}/summary.json")) for seed in seeds]
+for seed, s in zip(seeds, runs):
     print(f"fast preset, seed {seed}: iterations {s['iterations']}, eval success {s['eval_success']:.2f}, "
           f"train success {s['train_success']:.2f}, OOD {s['ood']}, {s['wall_seconds']:.0f} s")
 success = [s["eval_success"] for s in runs]
 mean, spread = statistics.mean(success), statistics.stdev(success)
-print(f"mean final eval success {mean:.3f} +- {spread:.3f} (seeds 1, 2, 3)")
+print(f"mean final eval success {mean:.3f} +- {spread:.3f} (seeds {', '.join(seeds)})")
 failures = []
 if any(s["iterations"] != 250 for s in runs):
     failures.append("a run did not reach 250 iterations")

@@ -24,7 +24,6 @@
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
-#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
