@@ -120,7 +120,7 @@ class SectionInputBuffer final : public std::streambuf {
   }
   std::streamsize xsgetn(char* s, std::streamsize n) override {
     std::streamsize done = detached_ ? 0 : std::min<std::streamsize>(n, egptr() - gptr());
-    std::memcpy(s, gptr(), std::size_t(done));
+    if (done > 0) std::memcpy(s, gptr(), std::size_t(done));  // s may be null when n is 0 (an empty vector's data())
     gbump(int(done));
     if (done < n && std::size_t(n - done) >= buf_.size()) {  // a large block: straight from the file
       const std::uint64_t p = position();
