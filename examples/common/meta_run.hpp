@@ -108,6 +108,7 @@ struct Cli {
   std::string eval_only;
   long episodes = -1;  ///< eval-only: episodes per meta-episode (-1: the trained N)
   std::string export_policy;
+  long progress_every = 60;  ///< seconds between plain progress lines when stdout is not a terminal (0: every iteration)
   // Config overrides given as flags (they replace the file's values).
   std::optional<std::string> preset, ablation, products;
   std::optional<std::uint64_t> seed;
@@ -131,6 +132,7 @@ inline fs::path resolve_checkpoint(const std::string& path) {
                "       [--config FILE] [--dump-config] [--dump-beliefs] [--checkpoint-every K] [--resume DIR]\n"
                "       [--eval-only CHECKPOINT|RUN_DIR [--episodes K]] [--checkpoint-digest DIR] [--export-policy FILE]\n"
                "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n"
+               "       [--progress-every SECONDS]   (not a terminal: a plain progress line at most this often; default 60, 0: every iteration)\n"
                "       [--products float32|bfloat16]   (precision of the RL updates' products; bfloat16 needs AVX512-BF16)\n";
   if (!env_usage.empty()) std::cerr << "       " << env_usage << "\n";
   std::exit(2);
@@ -203,6 +205,7 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
     } else if (flag == "--rl-updates") c.rl_updates = parse_long(program, flag, v, 0);
     else if (flag == "--vae-updates") c.vae_updates = parse_long(program, flag, v, 0);
     else if (flag == "--checkpoint-every") c.checkpoint_every = parse_long(program, flag, v, 1);
+    else if (flag == "--progress-every") c.progress_every = parse_long(program, flag, v, 0);
     else if (flag == "--resume") c.resume = v;
     else if (flag == "--config") c.config_file = v;
     else if (flag == "--eval-only") c.eval_only = v;
@@ -476,7 +479,8 @@ inline long long peak_rss_bytes() {
 /// killed run keeps its results; checkpoints every `checkpoint_every` iterations.
 template <class Ex>
 int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, const typename Ex::OodSets& ood,
-          const std::string& out, bool resume, const std::string& config_text, const std::string& export_file = "") {
+          const std::string& out, bool resume, const std::string& config_text, const std::string& export_file = "",
+          long progress_every = 60) {
   const RunConfig& o = e.run;
   fs::create_directories(out);
   const sb::Index n_episodes = trainer.config().wrapper.episodes_per_task;
@@ -517,6 +521,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     ResultsArchive<sb::InputArchive> results{log_ar};
     archive_results(results);
     std::printf("resumed from %s at iteration %ld\n", checkpoint_path(out).c_str(), long(trainer.iteration()));
+    std::fflush(stdout);
   } else {
     sb::write_file_atomically(fs::path(out) / "config.json", config_text);
     csv = csv_header(n_episodes);
@@ -622,6 +627,10 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
   const long total_iterations = long(trainer.config().iterations);
   bool done = trainer.iteration() >= trainer.config().iterations;
   BeliefDump dump;
+  // Redirected output (a log file, a pipe) gets no live line but a plain one at most every
+  // `progress_every` seconds, so that a long stretch between evaluations (a reference run: 50
+  // iterations, about 25 min) still shows that the run is alive and how far it is.
+  double last_line_at = elapsed();
   while (!done) {
     done = trainer.step(rng);
     const auto& st = trainer.last_stats();
@@ -631,15 +640,18 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     append_metrics(st);
     sb::write_file_atomically(fs::path(out) / "metrics.jsonl", metrics);  // a killed run keeps every finished iteration
     if (!st.finite) std::printf("warning: non-finite values in iteration %ld\n", long(st.iteration));
-    if (terminal) {  // a live line, overwritten in place; evaluations print their own lines
-      const double secs = elapsed(), per = secs / double(std::max<long>(1, long(trainer.iteration())));
-      std::printf("\r  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %.2f   ",
+    const bool evaluating = trainer.iteration() % o.eval_every == 0 || done;
+    if (const double secs = elapsed(); terminal || (!evaluating && secs - last_line_at >= double(progress_every))) {
+      // Terminal: a live line, overwritten in place; evaluations print their own lines.
+      const double per = secs / double(std::max<long>(1, long(trainer.iteration())));
+      std::printf("%s  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %.2f%s", terminal ? "\r" : "",
                   long(trainer.iteration()), total_iterations, long(trainer.env_steps()),
                   double(trainer.env_steps()) / std::max(secs, 1e-9), per * double(total_iterations - long(trainer.iteration())),
-                  last_eval.success);
+                  last_eval.success, terminal ? "   " : "\n");
       std::fflush(stdout);
+      last_line_at = secs;
     }
-    if (trainer.iteration() % o.eval_every == 0 || done) {
+    if (evaluating) {
       if (terminal) std::printf("\r");
       const double secs = elapsed();
       const long it = long(trainer.iteration()), steps = long(trainer.env_steps());
@@ -671,6 +683,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
       std::printf(" | Q %.3f L_dyn %.3f L_bisim %.3f ELBO %.2f%s\n", st.sac.q_loss, st.latent.dynamics, st.latent.bisim,
                   st.elbo.total, ood_text.c_str());
       std::fflush(stdout);
+      last_line_at = elapsed();
       write_summary(secs);
     }
     if (o.checkpoint_every > 0 && (trainer.iteration() % o.checkpoint_every == 0 || done)) checkpoint();
@@ -754,7 +767,7 @@ int main(int argc, char** argv, const Ex& ex) {
     what = "in checkpoint " + ckpt.string();
     if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                    cli.vae_updates || cli.dump_beliefs || !cli.env_values.empty() || !cli.out.empty()))
-      die(program, "--resume takes the run's configuration from its checkpoint; only --threads and --checkpoint-every may be given");
+      die(program, "--resume takes the run's configuration from its checkpoint; only --threads, --checkpoint-every and --progress-every may be given");
     if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                       cli.vae_updates || cli.checkpoint_every))
       die(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
@@ -806,7 +819,8 @@ int main(int argc, char** argv, const Ex& ex) {
     std::printf("SimBelief, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n", ex.environment.c_str(),
                 e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
                 long(e.trainer.threads), e.run.ablation.c_str());
-    return train(ex, *trainer, e, ood, out, resume, config_text, cli.export_policy);
+    std::fflush(stdout);  // before the first progress line, also when redirected
+    return train(ex, *trainer, e, ood, out, resume, config_text, cli.export_policy, cli.progress_every);
   } catch (const std::exception& err) {
     std::fprintf(stderr, "%s: %s\n", program.c_str(), err.what());
     return 1;

@@ -43,6 +43,14 @@ ok = [l["iteration"] for l in lines] == [1, 2] and all(
 sys.exit(not ok)
 PY'
 check "not a terminal: no live progress line" '! grep -q $'"'"'\r'"'"' "$dir/a.log" && grep -q "iter" "$dir/a.log"'
+# Not a terminal, with --progress-every 0: a plain progress line (newline, no carriage return) after
+# every iteration that does not evaluate; a negative interval is refused.
+"$bin" --preset fast --seed 5 --iterations 3 --eval-every 3 --rl-updates 5 --vae-updates 1 --threads 1 \
+  --progress-every 0 --out "$dir/plain" > "$dir/plain.log"
+check "not a terminal, --progress-every 0: a plain line per iteration between evaluations" \
+  '[ "$(grep -cE "^  iter [12]/3 \| [0-9]+ steps \| [0-9]+ steps/s \| ETA [0-9]+ s \| last eval" "$dir/plain.log")" = 2 ] && ! grep -q $'"'"'\r'"'"' "$dir/plain.log"'
+expect_error "--progress-every below 0 refused" "invalid value '-1' for --progress-every (an integer >= 0)" \
+  "$bin" --progress-every -1 --dump-config
 if command -v script > /dev/null; then
   script -qec "$bin --preset fast --seed 5 --iterations 2 --eval-every 2 --rl-updates 5 --vae-updates 1 --threads 1 --out $dir/tty" /dev/null > "$dir/tty.log"
   check "on a terminal: a live line with speed and ETA" 'grep -q "steps/s | ETA" "$dir/tty.log"'
@@ -130,7 +138,7 @@ state=$(python3 -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); p
 check "export: its first action matches the dump" 'python3 -c "import csv,sys; r=next(csv.DictReader(open(sys.argv[1]))); a=[float(x) for x in sys.argv[2:]]; sys.exit(not all(abs(a[i] - float(r[\"action_%d\" % i])) < 1e-4 for i in range(2)))" "$dir/e4/beliefs.csv" $("$dir/use_policy" $state)'
 expect_error "export: an existing header is not overwritten" "exists; choose another or pass --overwrite" "$bin" --eval-only "$dir/a" --out "$dir/e5" --export-policy "$dir/exported.hpp"
 expect_error "--episodes needs --eval-only" "--episodes is for --eval-only" "$bin" --episodes 3
-expect_error "resume keeps its config" "only --threads and --checkpoint-every" "$bin" --resume "$dir/a" --seed 3
+expect_error "resume keeps its config" "only --threads, --checkpoint-every and --progress-every" "$bin" --resume "$dir/a" --seed 3
 
 echo "$fails failed"
 [ "$fails" -eq 0 ]
