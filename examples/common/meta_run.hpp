@@ -644,10 +644,14 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     if (const double secs = elapsed(); terminal || (!evaluating && secs - last_line_at >= double(progress_every))) {
       // Terminal: a live line, overwritten in place; evaluations print their own lines.
       const double per = secs / double(std::max<long>(1, long(trainer.iteration())));
-      std::printf("%s  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %.2f%s", terminal ? "\r" : "",
+      // Before the first evaluation there is no success to show: "-", not a misleading 0.00. The
+      // eval rows of eval.csv (restored on resume) say whether one has happened.
+      char last[16] = "-";
+      if (csv.find(",eval,") != std::string::npos) std::snprintf(last, sizeof last, "%.2f", last_eval.success);
+      std::printf("%s  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %s%s", terminal ? "\r" : "",
                   long(trainer.iteration()), total_iterations, long(trainer.env_steps()),
                   double(trainer.env_steps()) / std::max(secs, 1e-9), per * double(total_iterations - long(trainer.iteration())),
-                  last_eval.success, terminal ? "   " : "\n");
+                  last, terminal ? "   " : "\n");
       std::fflush(stdout);
       last_line_at = secs;
     }

@@ -44,11 +44,12 @@ sys.exit(not ok)
 PY'
 check "not a terminal: no live progress line" '! grep -q $'"'"'\r'"'"' "$dir/a.log" && grep -q "iter" "$dir/a.log"'
 # Not a terminal, with --progress-every 0: a plain progress line (newline, no carriage return) after
-# every iteration that does not evaluate; a negative interval is refused.
+# every iteration that does not evaluate, with "last eval -" before the first evaluation; a negative
+# interval is refused.
 "$bin" --preset fast --seed 5 --iterations 3 --eval-every 3 --rl-updates 5 --vae-updates 1 --threads 1 \
   --progress-every 0 --out "$dir/plain" > "$dir/plain.log"
 check "not a terminal, --progress-every 0: a plain line per iteration between evaluations" \
-  '[ "$(grep -cE "^  iter [12]/3 \| [0-9]+ steps \| [0-9]+ steps/s \| ETA [0-9]+ s \| last eval" "$dir/plain.log")" = 2 ] && ! grep -q $'"'"'\r'"'"' "$dir/plain.log"'
+  '[ "$(grep -cE "^  iter [12]/3 \| [0-9]+ steps \| [0-9]+ steps/s \| ETA [0-9]+ s \| last eval -$" "$dir/plain.log")" = 2 ] && ! grep -q $'"'"'\r'"'"' "$dir/plain.log"'
 expect_error "--progress-every below 0 refused" "invalid value '-1' for --progress-every (an integer >= 0)" \
   "$bin" --progress-every -1 --dump-config
 if command -v script > /dev/null; then
