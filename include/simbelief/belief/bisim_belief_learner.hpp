@@ -220,10 +220,12 @@ class BisimBeliefLearner {
     const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
     const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
     // The side job (the trainer's critic step) needs nothing from here, so with a lane bound it
-    // starts at once, beside the draws and g(o), g(o'); the bisimulation targets then follow it on
-    // the lane (they need g(o), g(o') and the dynamics' parameters before the step, through the
-    // predict paths with their own buffers) beside the rest of L_dyn. The gradients are summed
-    // afterwards in one fixed order.
+    // starts at once, beside the draws, g(o), g(o') and the bisimulation's two R_l predictions; the
+    // rest of the bisimulation targets then follows it on the lane (they need g(o), g(o') and the
+    // dynamics' parameters before the step, through the predict paths with their own buffers)
+    // beside the rest of L_dyn. The R_l predictions sit on the main side because the lane's share
+    // was the longer one (critic step + all targets against draws + L_dyn + L_KL). The gradients
+    // are summed afterwards in one fixed order.
     DynamicsStats dyn;
     detail::run_beside_gated(
         side, [&] { stats.bisim = bisim_loss_and_sample_gradient(batch, n); },
@@ -238,6 +240,7 @@ class BisimBeliefLearner {
           bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
           dynamics_.zero_grad();
           dynamics_.encode_states(obs, next_obs);
+          bisim_reward_predictions(batch, n);
         },
         [&] {
           dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n),
@@ -387,17 +390,24 @@ class BisimBeliefLearner {
         weight * d_z.array() * eps_dyn_.middleCols(first, count).array() * S(0.5) *
         std_l_.middleCols(first, count).array();
   }
-  // L_bisim on the fresh samples with the dynamics distance as a constant target (full
-  // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics.
-  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n) {
+  // The first part of the bisimulation targets: the partners' samples and r_dist's two R_l
+  // predictions (R_l([g(o'), z'_i], a), R_l([g(o'), z'_j], a)), from g(o') and the parameters before
+  // the step. Must follow the draws and encode_states, and precede bisim_loss_and_sample_gradient.
+  void bisim_reward_predictions(const Batch<S>& batch, Index n) {
     z_now_ = z_bisim_.leftCols(n);
     z_next_ = z_bisim_.rightCols(n);
     gather_partners<S>(z_now_, partner_, z_now_partner_);
     gather_partners<S>(z_next_, partner_, z_next_partner_);
-    const Matrix<S>& g_o = dynamics_.encoded_state();
     const Matrix<S>& g_next = dynamics_.encoded_next_state();
     reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action);
     reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action);
+  }
+  // L_bisim on the fresh samples with the dynamics distance as a constant target (full
+  // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics
+  // and the R_l predictions of bisim_reward_predictions.
+  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n) {
+    const Matrix<S>& g_o = dynamics_.encoded_state();
+    const Matrix<S>& g_next = dynamics_.encoded_next_state();
     dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_);
     dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_);
     if (config_.inverse_dynamics) {
