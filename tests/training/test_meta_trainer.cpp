@@ -124,6 +124,8 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 thr
     append(trainer.agent().critic().net(0).parameters());
     append(trainer.agent().critic().net(1).parameters());
     append(trainer.learner().latent_network().parameters());
+    auto& dynamics = trainer.learner().dynamics();  // g, T_l, R_l, I_l (their targets run on either side)
+    for (std::size_t b = 0; b < dynamics.num_parameter_blocks(); ++b) append(dynamics.parameters(b));
     params.push_back(float(sb::uniform01(rng)));  // the main stream is where four plain updates leave it
     return params;
   };

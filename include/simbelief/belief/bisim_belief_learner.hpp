@@ -10,6 +10,7 @@
 #include <simbelief/belief/vae.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/detail/lanes.hpp>
+#include <simbelief/detail/product_precision.hpp>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/model/latent_dynamics.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
@@ -220,15 +221,21 @@ class BisimBeliefLearner {
     const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
     const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
     // The side job (the trainer's critic step) needs nothing from here, so with a lane bound it
-    // starts at once, beside the draws, g(o), g(o') and the bisimulation's two R_l predictions; the
-    // rest of the bisimulation targets then follows it on the lane (they need g(o), g(o') and the
-    // dynamics' parameters before the step, through the predict paths with their own buffers)
-    // beside the rest of L_dyn. The R_l predictions sit on the main side because the lane's share
-    // was the longer one (critic step + all targets against draws + L_dyn + L_KL). The gradients
-    // are summed afterwards in one fixed order.
+    // starts at once, beside the draws and g(o), g(o'); the bisimulation targets then follow it on
+    // the lane (they need g(o), g(o') and the dynamics' parameters before the step, through the
+    // predict paths with their own buffers) beside the rest of L_dyn. The gradients are summed
+    // afterwards in one fixed order. With float32 products the targets' two R_l predictions run on
+    // the main side, before the gate: there the lane's share (critic step + targets) was the longer
+    // one by about 2 ms at reference sizes; with bfloat16 products the critic step is faster and
+    // the shares are even without the move (benchmarks.md). The place changes no bit.
     DynamicsStats dyn;
+    const bool rewards_on_main = detail::thread_product_precision() == ProductPrecision::float32;
     detail::run_beside_gated(
-        side, [&] { stats.bisim = bisim_loss_and_sample_gradient(batch, n); },
+        side,
+        [&] {
+          if (!rewards_on_main) bisim_reward_predictions(batch, n);
+          stats.bisim = bisim_loss_and_sample_gradient(batch, n);
+        },
         [&] {
           // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn,
           // fresh samples for L_bisim, then the pairing.
@@ -240,7 +247,7 @@ class BisimBeliefLearner {
           bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
           dynamics_.zero_grad();
           dynamics_.encode_states(obs, next_obs);
-          bisim_reward_predictions(batch, n);
+          if (rewards_on_main) bisim_reward_predictions(batch, n);
         },
         [&] {
           dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n),
