@@ -631,6 +631,9 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
   // `progress_every` seconds, so that a long stretch between evaluations (a reference run: 50
   // iterations, about 25 min) still shows that the run is alive and how far it is.
   double last_line_at = elapsed();
+  // steps/s on the progress line is the rate since the previous line (or evaluation), not the mean
+  // since the start, which the initial pool (collected in seconds, no updates) inflates for hours.
+  long last_line_steps = long(trainer.env_steps());
   while (!done) {
     done = trainer.step(rng);
     const auto& st = trainer.last_stats();
@@ -650,10 +653,11 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
       if (csv.find(",eval,") != std::string::npos) std::snprintf(last, sizeof last, "%.2f", last_eval.success);
       std::printf("%s  iter %ld/%ld | %ld steps | %.0f steps/s | ETA %.0f s | last eval %s%s", terminal ? "\r" : "",
                   long(trainer.iteration()), total_iterations, long(trainer.env_steps()),
-                  double(trainer.env_steps()) / std::max(secs, 1e-9), per * double(total_iterations - long(trainer.iteration())),
-                  last, terminal ? "   " : "\n");
+                  double(long(trainer.env_steps()) - last_line_steps) / std::max(secs - last_line_at, 1e-9),
+                  per * double(total_iterations - long(trainer.iteration())), last, terminal ? "   " : "\n");
       std::fflush(stdout);
       last_line_at = secs;
+      last_line_steps = long(trainer.env_steps());
     }
     if (evaluating) {
       if (terminal) std::printf("\r");
@@ -688,6 +692,7 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
                   st.elbo.total, ood_text.c_str());
       std::fflush(stdout);
       last_line_at = elapsed();
+      last_line_steps = steps;
       write_summary(secs);
     }
     if (o.checkpoint_every > 0 && (trainer.iteration() % o.checkpoint_every == 0 || done)) checkpoint();
