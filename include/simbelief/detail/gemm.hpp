@@ -88,6 +88,7 @@ namespace own_gemm {
 using Epilogue = ProductEpilogue;
 inline constexpr Index depth = product_depth;  // the one-column path's depth: same rounding
 inline constexpr Index block_cols = 12;
+inline constexpr Index chunk_cols = 96;  // columns of B per chunk (accumulate)
 inline constexpr Index prefetch_distance = 24;  // steps along k (measured best of 8, 16, 24, 32)
 
 /// Strided read-only view: element (i, j) at data[i * row_stride + j * col_stride].
@@ -128,8 +129,8 @@ inline __m512 finish(__m512 old, __m512 acc, const Epilogue& ep, bool first, boo
   return v;
 }
 
-/// In the last block along k, at step p < N of the micro-kernel: fetch column p's output lines (written,
-/// and read when accumulating) and the gate's (read), so that the stores do not wait on them.
+/// In the last block along k, ahead of a tile's stores: fetch column p's output lines (written, and
+/// read when accumulating) and the gate's (read), so that the stores do not wait on them.
 template <int V>
 [[gnu::always_inline]] inline void prefetch_store_lines(Index p, float* c, Index ldc, const Epilogue& ep) {
   __builtin_prefetch(c + p * ldc, 1);
@@ -171,103 +172,177 @@ template <int V, int N>
     }
 }
 
+/// How the micro-kernel reaches B's entries b_pj = b[p * bk + j * bj].
+enum class BLayout {
+  unit_cols,  ///< bk == 1: B's columns are contiguous (a forward product or an input gradient)
+  unit_rows,  ///< bj == 1: B's rows are contiguous (a weight gradient, B = X^T, k along the batch)
+  general,    ///< any strides
+};
+
 /// C[0:16*V, 0:N] += A[0:16*V, 0:k] * B[0:k, 0:N]; the last of the V row vectors is masked by `tail`.
-template <int V, int N>
+///
+/// Each step of k costs 2 loads of A, N broadcasts of B and 2N FMAs, and nothing else may compete
+/// for the load ports: with N = 12 column offsets j * bj, GCC kept 12 addresses and spilled them,
+/// so every broadcast came with a reload from the stack (Intel Ice Lake, 2 load ports: 0.55 of
+/// peak hot in cache). Here the columns are reached in groups of three from 4 pointers and one
+/// stride register (q[t][0], q[t][bj], q[t][2 bj]), and the rare work (prefetching the output lines,
+/// and B's next lines for contiguous columns, every 16 steps) sits outside the step. The arithmetic
+/// is that of one step after the other, so the bits do not depend on any of it.
+template <int V, int N, BLayout L>
 inline void micro_kernel(Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
-                         Index ldc, __mmask16 tail, bool assign, bool prefetch, const Epilogue& ep, bool first,
-                         bool last) {
+                         Index ldc, __mmask16 tail, bool assign, const Epilogue& ep, bool first, bool last) {
   __m512 acc[V][N];
 #pragma GCC unroll 2
   for (int v = 0; v < V; ++v)
 #pragma GCC unroll 12
     for (int j = 0; j < N; ++j) acc[v][j] = _mm512_setzero_ps();
-  for (Index p = 0; p < k; ++p) {
+  if (last && k < N) {  // the output lines (written, and read when accumulating) and the gate's
+#pragma GCC unroll 12
+    for (int j = 0; j < N; ++j) prefetch_store_lines<V>(j, c, ldc, ep);
+  }
+  const bool spread = last && k >= N;  // one column's lines per step in the first N steps
+  constexpr int groups = (N + 2) / 3;
+  const float* q[groups];
+#pragma GCC unroll 4
+  for (int t = 0; t < groups; ++t) q[t] = b + 3 * t * bj;
+  const float* row = b;
+  const float* ap = a;
+  const auto step = [&] [[gnu::always_inline]] () {
     __m512 column[V];
 #pragma GCC unroll 2
     for (int v = 0; v < V; ++v)
-      column[v] = v + 1 == V ? _mm512_maskz_loadu_ps(tail, a + p * lda + 16 * v) : _mm512_loadu_ps(a + p * lda + 16 * v);
-    const float* row = b + p * bk;
-    if (prefetch) {
+      column[v] = v + 1 == V ? _mm512_maskz_loadu_ps(tail, ap + 16 * v) : _mm512_loadu_ps(ap + 16 * v);
+    if constexpr (L != BLayout::unit_cols) {
       // B's rows are strided (a weight gradient: k runs over the batch) and both operands stream
       // from beyond L2: ask for the rows `prefetch_distance` steps ahead (measured 1.3-1.5x on cold
-      // operands; it slows the forward shapes, whose B rows are contiguous, hence the flag).
+      // operands; it slows the forward shapes, whose B rows are contiguous).
       _mm_prefetch(reinterpret_cast<const char*>(row + prefetch_distance * bk), _MM_HINT_T0);
       _mm_prefetch(reinterpret_cast<const char*>(row + prefetch_distance * bk + (N - 1) * bj), _MM_HINT_T0);
 #pragma GCC unroll 2
       for (int v = 0; v < V; ++v)
-        _mm_prefetch(reinterpret_cast<const char*>(a + (p + prefetch_distance) * lda + 16 * v), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(ap + prefetch_distance * lda + 16 * v), _MM_HINT_T0);
     }
-    else if ((p & 15) == 0) {
-      // Contiguous B rows (a forward product: 12 short column streams); fetch the next column
-      // block's line at this depth, one line per column every 16 steps.
-#pragma GCC unroll 12
-      for (int j = 0; j < N; ++j) _mm_prefetch(reinterpret_cast<const char*>(row + (N + j) * bj), _MM_HINT_T0);
-    }
-    if (p < N && last) prefetch_store_lines<V>(p, c, ldc, ep);
 #pragma GCC unroll 12
     for (int j = 0; j < N; ++j) {
-      const __m512 entry = _mm512_set1_ps(row[j * bj]);
+      float x;
+      if constexpr (L == BLayout::unit_cols) x = q[j / 3][(j % 3) * bj];
+      else if constexpr (L == BLayout::unit_rows) x = row[j];
+      else x = row[j * bj];
+      const __m512 entry = _mm512_set1_ps(x);
 #pragma GCC unroll 2
       for (int v = 0; v < V; ++v) acc[v][j] = _mm512_fmadd_ps(column[v], entry, acc[v][j]);
     }
+    ap += lda;
+    if constexpr (L == BLayout::unit_cols) {
+#pragma GCC unroll 4
+      for (int t = 0; t < groups; ++t) {
+        ++q[t];
+        asm("" : "+r"(q[t]));  // opaque, so that GCC keeps these 4 pointers instead of deriving 12
+      }
+    } else {
+      row += bk;
+    }
+  };
+  if constexpr (L == BLayout::unit_cols) {
+    // 12 short column streams: every 16 steps, fetch the next column block's line at this depth.
+    for (Index p0 = 0; p0 < k; p0 += 16) {
+#pragma GCC unroll 12
+      for (int j = 0; j < N; ++j) _mm_prefetch(reinterpret_cast<const char*>(b + p0 + (N + j) * bj), _MM_HINT_T0);
+      const Index end = std::min<Index>(k, p0 + 16);
+      Index p = p0;
+      if (p0 == 0 && spread)
+        for (; p < N; ++p) {
+          prefetch_store_lines<V>(p, c, ldc, ep);
+          step();
+        }
+#pragma GCC unroll 1
+      for (; p < end; ++p) step();
+    }
+  } else {
+    Index p = 0;
+    if (spread)
+      for (; p < N; ++p) {
+        prefetch_store_lines<V>(p, c, ldc, ep);
+        step();
+      }
+    for (; p < k; ++p) step();
   }
   store_tile<V, N>(acc, c, ldc, tail, assign, ep, first, last);
 }
 
-template <int V, int... N>
+template <int V, BLayout L, int... N>
 inline void narrow_block(Index cols, std::integer_sequence<int, N...>, Index k, const float* a, Index lda,
                          const float* b, Index bk, Index bj, float* c, Index ldc, __mmask16 tail, bool assign,
-                         bool prefetch, const Epilogue& ep, bool first, bool last) {
-  // cols in 1..11: picks micro_kernel<V, cols> (the sequence is 1..11).
-  ((cols == N + 1 ? micro_kernel<V, N + 1>(k, a, lda, b, bk, bj, c, ldc, tail, assign, prefetch, ep, first, last)
-                  : void()),
+                         const Epilogue& ep, bool first, bool last) {
+  // cols in 1..11: picks micro_kernel<V, cols, L> (the sequence is 1..11).
+  ((cols == N + 1 ? micro_kernel<V, N + 1, L>(k, a, lda, b, bk, bj, c, ldc, tail, assign, ep, first, last) : void()),
    ...);
+}
+
+template <int V, BLayout L>
+inline void row_block_with(Index n, Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
+                           Index ldc, __mmask16 tail, bool assign, const Epilogue& ep, bool first, bool last) {
+  Index j = 0;
+  for (; j + block_cols <= n; j += block_cols)
+    micro_kernel<V, block_cols, L>(k, a, lda, b + j * bj, bk, bj, c + j * ldc, ldc, tail, assign, ep.at(0, j), first,
+                                   last);
+  if (j < n)
+    narrow_block<V, L>(n - j, std::make_integer_sequence<int, block_cols - 1>{}, k, a, lda, b + j * bj, bk, bj,
+                       c + j * ldc, ldc, tail, assign, ep.at(0, j), first, last);
 }
 
 /// One row block (16 * V rows, the last vector masked) against all n columns.
 template <int V>
 inline void row_block(Index n, Index k, const float* a, Index lda, const float* b, Index bk, Index bj, float* c,
                       Index ldc, __mmask16 tail, bool assign, const Epilogue& ep, bool first, bool last) {
-  const bool prefetch = bk != 1;
-  Index j = 0;
-  for (; j + block_cols <= n; j += block_cols)
-    micro_kernel<V, block_cols>(k, a, lda, b + j * bj, bk, bj, c + j * ldc, ldc, tail, assign, prefetch, ep.at(0, j),
-                                first, last);
-  if (j < n)
-    narrow_block<V>(n - j, std::make_integer_sequence<int, block_cols - 1>{}, k, a, lda, b + j * bj, bk, bj,
-                    c + j * ldc, ldc, tail, assign, prefetch, ep.at(0, j), first, last);
+  if (bk == 1) row_block_with<V, BLayout::unit_cols>(n, k, a, lda, b, bk, bj, c, ldc, tail, assign, ep, first, last);
+  else if (bj == 1) row_block_with<V, BLayout::unit_rows>(n, k, a, lda, b, bk, bj, c, ldc, tail, assign, ep, first, last);
+  else row_block_with<V, BLayout::general>(n, k, a, lda, b, bk, bj, c, ldc, tail, assign, ep, first, last);
 }
 
 /// C (column-major, leading dimension ldc) += A * B for A, B given as strided views; with `assign`,
 /// C = A * B without reading C (the first block's sums are stored as 0 + acc: the bits of += on zeros).
 /// `ep` fuses the layer passes around the product into its stores (Epilogue).
+///
+/// Within each block along k, where B's columns are contiguous (a forward or input gradient) and A
+/// has several row blocks, the columns go in chunks of `chunk_cols`, each chunk through every row
+/// block: a chunk of B is then read from beyond L2 once and not once per row block (Ice Lake,
+/// 128 x 4096 x 128 forward: 1.40 -> 1.32 ms; 48 to 384 columns alike). A's row blocks are packed
+/// for the whole k-block where its rows are strided. The order of the tiles does not change any sum.
 inline void accumulate(Index m, Index n, Index k, View a, View b, float* c, Index ldc, bool assign,
                        const Epilogue& ep = {}) {
-  alignas(64) float packed[32 * depth];  // 32 KB: a row block of A when its rows are not contiguous
   const bool pack = a.row_stride != 1;
+  const Index row_blocks = (m + 31) / 32;
+  thread_local std::vector<float> packed;  // A's row blocks of one k-block when its rows are strided
+  if (pack && Index(packed.size()) < row_blocks * 32 * depth) packed.resize(std::size_t(row_blocks * 32 * depth));
+  const Index chunk = b.row_stride == 1 && row_blocks > 1 ? chunk_cols : n;
   for (Index p0 = 0; p0 < k; p0 += depth) {
     const Index kb = std::min(depth, k - p0);
-    for (Index i0 = 0; i0 < m;) {
-      const Index rows = std::min<Index>(32, m - i0);
-      const float* block = a.data + i0 * a.row_stride + p0 * a.col_stride;
-      Index lda = a.col_stride;
-      if (pack) {
+    if (pack)
+      for (Index r = 0; r < row_blocks; ++r) {
+        const Index i0 = 32 * r, rows = std::min<Index>(32, m - i0);
+        const float* block = a.data + i0 * a.row_stride + p0 * a.col_stride;
+        float* panel = packed.data() + r * 32 * depth;
         for (Index p = 0; p < kb; ++p)
-          for (Index i = 0; i < rows; ++i) packed[p * 32 + i] = block[i * a.row_stride + p * a.col_stride];
-        block = packed;
-        lda = 32;
+          for (Index i = 0; i < rows; ++i) panel[p * 32 + i] = block[i * a.row_stride + p * a.col_stride];
       }
-      const float* b_block = b.data + p0 * b.row_stride;
-      float* c_block = c + i0;
-      const bool zero = assign && p0 == 0, first = p0 == 0, last = p0 + kb >= k;
-      const Epilogue e = ep.at(i0, 0);
-      if (rows > 16)
-        row_block<2>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows - 16), zero,
-                     e, first, last);
-      else
-        row_block<1>(n, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows), zero, e,
-                     first, last);
-      i0 += rows;
+    const bool zero = assign && p0 == 0, first = p0 == 0, last = p0 + kb >= k;
+    for (Index j0 = 0; j0 < n; j0 += chunk) {
+      const Index cols = std::min(chunk, n - j0);
+      const float* b_block = b.data + p0 * b.row_stride + j0 * b.col_stride;
+      for (Index r = 0; r < row_blocks; ++r) {
+        const Index i0 = 32 * r, rows = std::min<Index>(32, m - i0);
+        const float* block = pack ? packed.data() + r * 32 * depth : a.data + i0 * a.row_stride + p0 * a.col_stride;
+        const Index lda = pack ? 32 : a.col_stride;
+        float* c_block = c + i0 + j0 * ldc;
+        const Epilogue e = ep.at(i0, j0);
+        if (rows > 16)
+          row_block<2>(cols, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows - 16),
+                       zero, e, first, last);
+        else
+          row_block<1>(cols, kb, block, lda, b_block, b.row_stride, b.col_stride, c_block, ldc, rows_mask(rows), zero,
+                       e, first, last);
+      }
     }
   }
 }
