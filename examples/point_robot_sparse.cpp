@@ -50,13 +50,17 @@ Trainer::Config reference_preset() {
 // docs/results.md with its reason.
 Trainer::Config fast_preset() {
   Trainer::Config c = reference_preset();
-  c.iterations = 250;
+  c.iterations = 300;
   c.rl_updates_per_iteration = 150;
   c.batch_per_task = 64;
   c.vae_updates_per_iteration = 10;
   c.agent.policy_optimizer.lr = 3e-4;
   c.agent.critic_optimizer.lr = 3e-4;
   c.fix_warmup_actions = true;  // B5: the reference's warm-up moves only +-0.01 per step
+  // Actor and critic rates fall linearly from iteration 150 to 0.1x at 300 (not in the reference):
+  // the last six evaluations then average 0.90 against 0.85 at a constant rate (docs/results.md).
+  c.sac_lr_decay_start = 0.5;
+  c.sac_lr_final_scale = 0.1;
   return c;
 }
 

@@ -157,7 +157,8 @@ void describe(V& v, C& c) {
   v("policy_buffer_capacity", c.policy_buffer_capacity); v("vae_buffer_capacity", c.vae_buffer_capacity);
   v("threads", c.threads); v("parallel_latent_min_rows", c.parallel_latent_min_rows);
   v("fix_reset_after_encode", c.fix_reset_after_encode); v("fix_warmup_actions", c.fix_warmup_actions);
-  v("fix_eval_prior", c.fix_eval_prior); v("products", c.products);
+  v("fix_eval_prior", c.fix_eval_prior); v("sac_lr_decay_start", c.sac_lr_decay_start);
+  v("sac_lr_final_scale", c.sac_lr_final_scale); v("products", c.products);
 }
 // clang-format on
 

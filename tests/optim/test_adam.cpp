@@ -40,6 +40,22 @@ TEST_CASE("Adam: two steps against the hand-computed PyTorch recurrence, with co
   CHECK(adam.second_moment()[0] == doctest::Approx(v));
 }
 
+TEST_CASE("Adam: a learning-rate scale multiplies the step; invalid scales are rejected") {
+  sb::Adamd adam(2, {.lr = 0.1});
+  sb::Vector<double> p(2), g(2);
+  p << 1.0, -1.0;
+  g << 2.0, -0.5;
+  CHECK(adam.lr_scale() == 1.0);
+  adam.set_lr_scale(0.25);
+  adam.step(p, g);
+  // t = 1: the step is lr * scale * sign(g) (eps aside).
+  CHECK(p[0] == doctest::Approx(1.0 - 0.025).epsilon(1e-9));
+  CHECK(p[1] == doctest::Approx(-1.0 + 0.025).epsilon(1e-9));
+  CHECK_THROWS_WITH_AS(adam.set_lr_scale(0.0), "Adam: lr_scale must be finite and > 0, got 0", sb::ConfigError);
+  CHECK_THROWS_AS(adam.set_lr_scale(std::nan("")), sb::ConfigError);
+  CHECK(adam.lr_scale() == 0.25);  // a rejected scale keeps the old one
+}
+
 TEST_CASE("Adam: minimises a quadratic") {
   sb::Adamd adam(2, {.lr = 0.05});
   sb::Vector<double> p(2), g(2);

@@ -81,6 +81,50 @@ TEST_CASE("MetaTrainer: iteration bookkeeping and invalid configuration") {
                        sb::ConfigError);
 }
 
+TEST_CASE("MetaTrainer: the late SAC learning-rate decay follows its hand-checked schedule") {
+  sb::Rng rng(3);
+  auto c = tiny_config();
+  c.iterations = 10;
+  c.sac_lr_decay_start = 0.5;
+  c.sac_lr_final_scale = 0.1;
+  Trainer trainer(small_tasks(rng), c, rng);
+  // s = 5: iterations 0..4 keep the rate; iteration 5 is 1/5 of the way, iteration 9 the last.
+  for (sb::Index it = 0; it < 5; ++it) CHECK(trainer.sac_learning_rate_scale(it) == 1.0);
+  CHECK(trainer.sac_learning_rate_scale(5) == doctest::Approx(1.0 - 0.9 * 0.2));
+  CHECK(trainer.sac_learning_rate_scale(7) == doctest::Approx(1.0 - 0.9 * 0.6));
+  CHECK(trainer.sac_learning_rate_scale(9) == doctest::Approx(0.1));
+  CHECK(trainer.sac_learning_rate_scale(12) == doctest::Approx(0.1));  // beyond the end it stays
+  for (int i = 0; i < 8; ++i) trainer.step(rng);
+  CHECK(trainer.agent().learning_rate_scale() == doctest::Approx(1.0 - 0.9 * 0.6));  // set for iteration 7
+
+  auto bad = tiny_config();
+  bad.sac_lr_decay_start = 1.5;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng),
+                       "MetaTrainer::Config: sac_lr_decay_start must be in [0, 1], got 1.5", sb::ConfigError);
+  bad = tiny_config();
+  bad.sac_lr_final_scale = 0.0;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng),
+                       "MetaTrainer::Config: sac_lr_final_scale must be in (0, 1], got 0", sb::ConfigError);
+  bad.sac_lr_final_scale = std::nan("");
+  CHECK_THROWS_AS(Trainer(small_tasks(rng), bad, rng), sb::ConfigError);
+
+  // Off (final scale 1, any start) is the constant-rate run bit for bit; on, the policy differs.
+  auto policy_after = [](double start, double final_scale) {
+    sb::Rng r(11);
+    auto cfg = tiny_config();
+    cfg.sac_lr_decay_start = start;
+    cfg.sac_lr_final_scale = final_scale;
+    Trainer t(small_tasks(r), cfg, r);
+    while (!t.step(r)) {
+    }
+    const auto& p = t.agent().policy().parameters();
+    return std::vector<float>(p.data(), p.data() + p.size());
+  };
+  const auto constant = policy_after(1.0, 1.0);
+  CHECK(policy_after(0.0, 1.0) == constant);
+  CHECK(policy_after(0.0, 0.5) != constant);
+}
+
 TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads") {
   auto run = [](sb::Index threads) {
     sb::Rng rng(77);
@@ -206,6 +250,8 @@ TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doc
 TEST_CASE("MetaTrainer: a checkpoint resumes bit-identically; corrupt checkpoints are rejected") {
   auto c = tiny_config();
   c.iterations = 3;
+  c.sac_lr_decay_start = 0.0;  // the decay's rate is not stored: resume must set it from the iteration
+  c.sac_lr_final_scale = 0.5;
   sb::Rng task_rng(1);
   const sb::PointRobotTasks tasks = small_tasks(task_rng);
   auto parameters = [](Trainer& t) {

@@ -51,7 +51,7 @@ class BasicAdam {
     const S b1 = S(config_.beta1), b2 = S(config_.beta2);
     const double bias1 = 1.0 - std::pow(config_.beta1, double(steps_));
     const double bias2 = 1.0 - std::pow(config_.beta2, double(steps_));
-    const S step_size = S(config_.lr / bias1);
+    const S step_size = S(config_.lr * lr_scale_ / bias1);
     const S inv_sqrt_bias2 = S(1.0 / std::sqrt(bias2));
     const S eps = S(config_.eps);
     const S wd = S(config_.weight_decay);
@@ -68,6 +68,14 @@ class BasicAdam {
 
   const AdamConfig& config() const noexcept { return config_; }
   std::int64_t steps() const noexcept { return steps_; }
+
+  /// Multiplies `lr` by `scale` (finite, > 0) from the next step on: the hook for a learning-rate
+  /// schedule. Not stored by serialize(): a schedule sets it again from its own clock on resume.
+  void set_lr_scale(double scale) {
+    detail::require(detail::finite_positive(scale), "Adam", "lr_scale", "must be finite and > 0", scale);
+    lr_scale_ = scale;
+  }
+  double lr_scale() const noexcept { return lr_scale_; }
   const Vector<S>& first_moment() const noexcept { return m_; }
   const Vector<S>& second_moment() const noexcept { return v_; }
 
@@ -90,6 +98,7 @@ class BasicAdam {
   AdamConfig config_{};
   Vector<S> m_, v_;
   std::int64_t steps_ = 0;
+  double lr_scale_ = 1.0;
 };
 
 using Adam = BasicAdam<float>;

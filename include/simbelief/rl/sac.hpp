@@ -70,6 +70,16 @@ class SAC {
     target_entropy_ = std::isnan(config_.target_entropy) ? -double(dims.act) : config_.target_entropy;
   }
 
+  /// Multiplies the actor's and both critics' learning rates by `scale` (finite, > 0) from the next
+  /// step on (alpha's stays): MetaTrainer's late decay. Not stored in checkpoints; the schedule
+  /// sets it again from the iteration on resume.
+  void set_learning_rate_scale(double scale) {
+    policy_optim_.set_lr_scale(scale);
+    critic_optim1_.set_lr_scale(scale);
+    critic_optim2_.set_lr_scale(scale);
+  }
+  double learning_rate_scale() const noexcept { return policy_optim_.lr_scale(); }
+
   /// Critic step, target update, actor step (and alpha step). No allocation after the first call.
   SACStats update(const Batch<S>& batch, Rng& rng) {
     SACStats stats;

@@ -130,6 +130,11 @@ class MetaTrainer {
     bool fix_reset_after_encode = false;    ///< B4 fix: zero h after, not before, the last transition
     bool fix_warmup_actions = false;        ///< B5 fix: warm-up actions uniform in [-1, 1]
     bool fix_eval_prior = false;            ///< B8 fix: evaluation starts b_l at psi_l(0)
+    /// Late learning-rate decay of the actor and critics (not in the reference, which keeps them
+    /// constant): from iteration sac_lr_decay_start * iterations on, their rates fall linearly to
+    /// sac_lr_final_scale times the configured rate at the last iteration. 1 (the default) is off.
+    double sac_lr_decay_start = 1.0;        ///< fraction of `iterations`, in [0, 1]
+    double sac_lr_final_scale = 1.0;        ///< rate multiplier at the last iteration, in (0, 1]
     /// Precision of the RL updates' dense products (SAC and the latent losses): float32 is the
     /// reference code's arithmetic; bfloat16 rounds the products' operands to bfloat16 and sums in
     /// float (needs AVX512-BF16; weights, gradients and everything element-wise stay float). Not
@@ -163,6 +168,7 @@ class MetaTrainer {
     }
     const auto t1 = std::chrono::steady_clock::now();
     draw_update_tasks(rng);
+    agent_.set_learning_rate_scale(sac_learning_rate_scale(iteration_));
     // The VAE stream is split off first so results do not depend on the thread count.
     Rng vae_rng(rng());
     double vae_seconds = 0;
@@ -318,6 +324,17 @@ class MetaTrainer {
                                    std::to_string(iteration_));
   }
 
+  /// The actor's and critics' learning-rate multiplier during 0-based iteration `it`: 1 before
+  /// s = sac_lr_decay_start * iterations, then 1 - (1 - sac_lr_final_scale) * (it + 1 - s) / (iterations - s),
+  /// which reaches sac_lr_final_scale in the last iteration (it = iterations - 1).
+  double sac_learning_rate_scale(Index it) const noexcept {
+    const double total = double(config_.iterations);
+    const double start = config_.sac_lr_decay_start * total;
+    if (config_.sac_lr_final_scale == 1.0 || double(it + 1) <= start || total <= start) return 1.0;
+    const double progress = std::min(1.0, (double(it + 1) - start) / (total - start));
+    return 1.0 - (1.0 - config_.sac_lr_final_scale) * progress;
+  }
+
   Index iteration() const noexcept { return iteration_; }
   Index env_steps() const noexcept { return env_steps_; }
   const IterationStats& last_stats() const noexcept { return last_; }
@@ -352,6 +369,10 @@ class MetaTrainer {
     detail::require(c.policy_buffer_capacity >= 1, where, "policy_buffer_capacity", "must be >= 1",
                     c.policy_buffer_capacity);
     detail::require(c.threads >= 1 && c.threads <= 2, where, "threads", "must be 1 or 2", c.threads);
+    detail::require(c.sac_lr_decay_start >= 0 && c.sac_lr_decay_start <= 1, where, "sac_lr_decay_start",
+                    "must be in [0, 1]", c.sac_lr_decay_start);
+    detail::require(c.sac_lr_final_scale > 0 && c.sac_lr_final_scale <= 1, where, "sac_lr_final_scale",
+                    "must be in (0, 1]", c.sac_lr_final_scale);
     return c;
   }
 
