@@ -82,6 +82,10 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(plots sweep PROPERTIES TIMEOUT 600)
+  # No CPU-dependent estimate instructions (rsqrt14, rcp14, ...) in the compiled library code.
+  add_test(NAME no_estimate_instructions COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/no_estimate_instructions.sh
+           $<TARGET_FILE:point_robot_sparse> $<TARGET_FILE:sac_point_robot> $<TARGET_FILE:panda_reach>)
+  set_tests_properties(no_estimate_instructions PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # Label "slow" (skipped by the test preset and CI): the fast preset's full runs of seeds 1-3 must
   # reach the acceptance of docs/results.md (mean final eval success >= 0.9, each run <= 20 min).
   add_test(NAME fast_preset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/fast_preset.sh $<TARGET_FILE:point_robot_sparse>)

@@ -3,7 +3,10 @@
 #include <doctest/doctest.h>
 #include <simbelief/optim/adam.hpp>
 
+#include <simbelief/core/random.hpp>
+
 #include <cmath>
+#include <vector>
 
 namespace sb = simbelief;
 
@@ -54,6 +57,34 @@ TEST_CASE("Adam: a learning-rate scale multiplies the step; invalid scales are r
   CHECK_THROWS_WITH_AS(adam.set_lr_scale(0.0), "Adam: lr_scale must be finite and > 0, got 0", sb::ConfigError);
   CHECK_THROWS_AS(adam.set_lr_scale(std::nan("")), sb::ConfigError);
   CHECK(adam.lr_scale() == 0.25);  // a rejected scale keeps the old one
+}
+
+TEST_CASE("Adam (float): every element has the bits of the scalar recurrence with a correctly rounded sqrt") {
+  // 37 parameters: two 16-lane packets and a scalar tail. Before exact_sqrt.hpp, Eigen's fast
+  // packet sqrt gave different bits in the packets than in the tail, and on AMD than on Intel.
+  const sb::Index n = 37;
+  const sb::AdamConfig config{.lr = 3e-3, .beta1 = 0.9, .beta2 = 0.999, .eps = 1e-8};
+  sb::BasicAdam<float> adam(n, config);
+  sb::Rng rng(3);
+  sb::Vector<float> p(n), g(n);
+  sb::fill_uniform(p, rng, -1.0, 1.0);
+  std::vector<float> theta(p.data(), p.data() + n), m(n, 0.0f), v(n, 0.0f);
+  for (int t = 1; t <= 4; ++t) {
+    sb::fill_uniform(g, rng, -2.0, 2.0);
+    adam.step(p, g);
+    const float b1 = 0.9f, b2 = 0.999f;
+    const float step_size = float(config.lr / (1.0 - std::pow(config.beta1, double(t))));
+    const float inv_sqrt_bias2 = float(1.0 / std::sqrt(1.0 - std::pow(config.beta2, double(t))));
+    sb::Index wrong = 0;
+    for (sb::Index i = 0; i < n; ++i) {
+      m[i] += (1.0f - b1) * (g[i] - m[i]);
+      v[i] = b2 * v[i] + (1.0f - b2) * (g[i] * g[i]);
+      const float denominator = std::sqrt(v[i]) * inv_sqrt_bias2 + float(config.eps);
+      theta[i] -= step_size * m[i] / denominator;
+      wrong += p[i] != theta[i];
+    }
+    CHECK_MESSAGE(wrong == 0, "step ", t);
+  }
 }
 
 TEST_CASE("Adam: minimises a quadratic") {

@@ -9,6 +9,7 @@
 #pragma once
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 
 #include <cmath>
 #include <numbers>
@@ -99,7 +100,7 @@ template <class S>
 void wasserstein2_per_dimension(ConstMatrixRef<S> mu1, ConstMatrixRef<S> std1, ConstMatrixRef<S> mu2,
                                 ConstMatrixRef<S> std2, Matrix<S>& out) {
   out.resize(mu1.rows(), mu1.cols());
-  out.array() = ((mu1 - mu2).array().square() + (std1 - std2).array().square()).sqrt();
+  out.array() = detail::exact_sqrt((mu1 - mu2).array().square() + (std1 - std2).array().square());
 }
 
 /// Closed-form W2 between diagonal Gaussians, per column: sqrt(||dmu||^2 + ||dsigma||^2) (1 x B).
@@ -107,7 +108,7 @@ template <class S>
 void wasserstein2_diagonal(ConstMatrixRef<S> mu1, ConstMatrixRef<S> std1, ConstMatrixRef<S> mu2,
                            ConstMatrixRef<S> std2, Matrix<S>& out) {
   out.resize(1, mu1.cols());
-  out = ((mu1 - mu2).array().square() + (std1 - std2).array().square()).colwise().sum().sqrt().matrix();
+  out = detail::exact_sqrt(((mu1 - mu2).array().square() + (std1 - std2).array().square()).colwise().sum()).matrix();
 }
 
 /// Backward of either W2 form. `w` is the forward output (K x B per-dimension, or 1 x B diagonal),

@@ -6,6 +6,7 @@
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 
 #include <Eigen/Core>
 #include <string>
@@ -122,7 +123,7 @@ class BasicBatchNorm1d {
     inv_std = x.rowwise().mean();  // the mean, for now
     x_hat.array() = x.array().colwise() - inv_std.array();
     inv_std = x_hat.rowwise().squaredNorm() / S(x.cols());
-    inv_std.array() = (inv_std.array() + config_.eps).rsqrt();
+    inv_std.array() = detail::exact_rsqrt(inv_std.array() + config_.eps);
     x_hat.array().colwise() *= inv_std.array();
   }
 

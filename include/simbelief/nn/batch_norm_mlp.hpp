@@ -7,6 +7,7 @@
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/dense.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 #include <simbelief/nn/init.hpp>
 
 #include <cmath>
@@ -23,7 +24,7 @@ void batch_normalise_rows(Matrix<S>& z, Vector<S>& inv_std, S eps) {
   inv_std = z.rowwise().mean();  // the mean, for now
   z.colwise() -= inv_std;
   inv_std = z.rowwise().squaredNorm() / S(z.cols());
-  inv_std.array() = (inv_std.array() + eps).rsqrt();
+  inv_std.array() = exact_rsqrt(inv_std.array() + eps);
   z.array().colwise() *= inv_std.array();
 }
 

@@ -6,6 +6,7 @@
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 
 #include <Eigen/Core>
 #include <string>
@@ -118,7 +119,7 @@ class BasicLayerNorm {
     inv_std = x.colwise().mean();  // the mean, for now
     x_hat.array() = x.array().rowwise() - inv_std.array();
     inv_std = x_hat.colwise().squaredNorm() / S(features_);
-    inv_std.array() = (inv_std.array() + config_.eps).rsqrt();
+    inv_std.array() = detail::exact_rsqrt(inv_std.array() + config_.eps);
     x_hat.array().rowwise() *= inv_std.array();
   }
 

@@ -4,6 +4,7 @@
 #pragma once
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -55,7 +56,7 @@ class BasicAdam {
     const S inv_sqrt_bias2 = S(1.0 / std::sqrt(bias2));
     const S eps = S(config_.eps);
     const S wd = S(config_.weight_decay);
-    // Whole-array expressions so Eigen vectorises each pass (sqrt and division included).
+    // Whole-array expressions so Eigen vectorises each pass (the sqrt correctly rounded, exact_sqrt.hpp).
     if (wd != S(0)) {
       m_.array() += (S(1) - b1) * (gradients.array() + wd * parameters.array() - m_.array());
       v_.array() = b2 * v_.array() + (S(1) - b2) * (gradients.array() + wd * parameters.array()).square();
@@ -63,7 +64,7 @@ class BasicAdam {
       m_.array() += (S(1) - b1) * (gradients.array() - m_.array());
       v_.array() = b2 * v_.array() + (S(1) - b2) * gradients.array().square();
     }
-    parameters.array() -= step_size * m_.array() / (v_.array().sqrt() * inv_sqrt_bias2 + eps);
+    parameters.array() -= step_size * m_.array() / (detail::exact_sqrt(v_.array()) * inv_sqrt_bias2 + eps);
   }
 
   const AdamConfig& config() const noexcept { return config_; }
