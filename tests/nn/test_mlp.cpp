@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <thread>
 #include <tuple>
+#include <type_traits>
 #include <vector>
 
 #include "support/allocation_counter.hpp"
@@ -393,6 +394,62 @@ TEST_CASE("gemm_accumulate: float products of every operand layout against doubl
         ++checked;
       }
   CHECK(checked == 11 * 7 * 5);
+}
+
+TEST_CASE("gemm_accumulate: the same bits whatever cache sizes Eigen assumes") {
+  // Where Eigen's GEMM runs (float products with m < 4 rows, every double product), it chooses its
+  // depth blocking from the L1/L2/L3 sizes it reads from the CPU, and a different depth block sums in
+  // a different order: a plain Eigen product of 2 x 4096 by 4096 x 64 floats gives different bits
+  // for L1 = 16, 32, 48 and 64 KiB. gemm_accumulate cuts the depth into blocks of at most 256 floats
+  // (128 doubles) itself, which Eigen does not split further at any of these sizes, so results must
+  // not depend on the machine's caches.
+  const std::ptrdiff_t l1 = Eigen::l1CacheSize(), l2 = Eigen::l2CacheSize(), l3 = Eigen::l3CacheSize();
+  sb::Rng rng(29);
+  auto bits_for_every_cache = [&](const auto& a, const auto& b) {
+    using M = std::remove_cvref_t<decltype(a)>;
+    std::vector<M> results;
+    for (std::ptrdiff_t l1_size : {16 << 10, 32 << 10, 48 << 10, 64 << 10})
+      for (std::ptrdiff_t l2_size : {256 << 10, 2048 << 10})
+        for (std::ptrdiff_t l3_size : {std::ptrdiff_t(8) << 20, std::ptrdiff_t(64) << 20}) {
+          Eigen::setCpuCacheSizes(l1_size, l2_size, l3_size);
+          M c = M::Zero(a.rows(), b.cols());
+          sb::detail::gemm_accumulate(c, a, b);
+          results.push_back(c);
+        }
+    Eigen::setCpuCacheSizes(l1, l2, l3);
+    int equal = 0;
+    for (const M& c : results)
+      equal += std::memcmp(c.data(), results.front().data(), sizeof(typename M::Scalar) * std::size_t(c.size())) == 0;
+    return equal == int(results.size());
+  };
+  for (sb::Index m : {1, 2, 3})
+    for (sb::Index k : {256, 1000, 4096}) {
+      CAPTURE(m);
+      CAPTURE(k);
+      sb::Matrix<float> a(m, k), b(k, 64);
+      sb::fill_standard_normal(a, rng);
+      sb::fill_standard_normal(b, rng);
+      CHECK(bits_for_every_cache(a, b));
+    }
+  for (sb::Index m : {2, 32})
+    for (sb::Index k : {1000, 4096}) {
+      CAPTURE(m);
+      CAPTURE(k);
+      sb::Matrix<double> a(m, k), b(k, 64);
+      sb::fill_standard_normal(a, rng);
+      sb::fill_standard_normal(b, rng);
+      CHECK(bits_for_every_cache(a, b));
+    }
+  // The premise: Eigen's own product of the same float operands does depend on the assumed L1.
+  sb::Matrix<float> a(2, 4096), b(4096, 64);
+  sb::fill_standard_normal(a, rng);
+  sb::fill_standard_normal(b, rng);
+  Eigen::setCpuCacheSizes(16 << 10, l2, l3);
+  const sb::Matrix<float> small_l1 = a * b;
+  Eigen::setCpuCacheSizes(64 << 10, l2, l3);
+  const sb::Matrix<float> large_l1 = a * b;
+  Eigen::setCpuCacheSizes(l1, l2, l3);
+  CHECK(small_l1 != large_l1);
 }
 
 #if defined(SIMBELIEF_DETAIL_BF16_GEMM)
