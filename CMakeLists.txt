@@ -14,6 +14,9 @@ option(SIMBELIEF_WITH_MUJOCO "MuJoCo task suites (Cheetah-Vel-Sparse, Walker-Ran
 option(SIMBELIEF_WITH_BULLET "Bullet task suites (Panda-Reach, Panda-Push, Panda-Pick-And-Place)" OFF)
 option(SIMBELIEF_WERROR "Treat warnings as errors in our own targets" OFF)
 option(SIMBELIEF_NATIVE "Compile our own targets with -march=native (never applied to consumers)" ON)
+option(SIMBELIEF_FP_CONTRACT_OFF
+  "Compile our own targets with -ffp-contract=off, so that their results do not depend on the CPU the compiler tunes for (docs/fidelity.md)"
+  OFF)
 
 if(SIMBELIEF_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -81,6 +84,12 @@ function(simbelief_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -fconcepts-diagnostics-depth=2)
   if(SIMBELIEF_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(SIMBELIEF_FP_CONTRACT_OFF)
+    # Under -std=gnu++20 GCC fuses a * b + c into one FMA wherever it sees fit, and whether it does
+    # depends on the tuning -march=native picks (Zen tunings avoid FMA chains up to 256 bits): the
+    # same seed then trains differently on two CPU models. Off, only the library's explicit FMAs fuse.
+    target_compile_options(${target} PRIVATE -ffp-contract=off)
   endif()
   if(SIMBELIEF_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
