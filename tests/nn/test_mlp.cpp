@@ -6,11 +6,13 @@
 #include <simbelief/nn/parameters.hpp>
 #include <simbelief/detail/lanes.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 #include <thread>
@@ -417,29 +419,23 @@ TEST_CASE("gemm_accumulate: the same bits whatever cache sizes Eigen assumes") {
           results.push_back(c);
         }
     Eigen::setCpuCacheSizes(l1, l2, l3);
-    int equal = 0;
-    for (const M& c : results)
-      equal += std::memcmp(c.data(), results.front().data(), sizeof(typename M::Scalar) * std::size_t(c.size())) == 0;
-    return equal == int(results.size());
+    return std::all_of(results.begin(), results.end(), [&](const M& c) {
+      return std::memcmp(c.data(), results.front().data(), sizeof(typename M::Scalar) * std::size_t(c.size())) == 0;
+    });
   };
-  for (sb::Index m : {1, 2, 3})
-    for (sb::Index k : {256, 1000, 4096}) {
-      CAPTURE(m);
-      CAPTURE(k);
-      sb::Matrix<float> a(m, k), b(k, 64);
-      sb::fill_standard_normal(a, rng);
-      sb::fill_standard_normal(b, rng);
-      CHECK(bits_for_every_cache(a, b));
-    }
-  for (sb::Index m : {2, 32})
-    for (sb::Index k : {1000, 4096}) {
-      CAPTURE(m);
-      CAPTURE(k);
-      sb::Matrix<double> a(m, k), b(k, 64);
-      sb::fill_standard_normal(a, rng);
-      sb::fill_standard_normal(b, rng);
-      CHECK(bits_for_every_cache(a, b));
-    }
+  auto check_shapes = [&]<class T>(std::initializer_list<sb::Index> rows, std::initializer_list<sb::Index> depths) {
+    for (sb::Index m : rows)
+      for (sb::Index k : depths) {
+        CAPTURE(m);
+        CAPTURE(k);
+        sb::Matrix<T> a(m, k), b(k, 64);
+        sb::fill_standard_normal(a, rng);
+        sb::fill_standard_normal(b, rng);
+        CHECK(bits_for_every_cache(a, b));
+      }
+  };
+  check_shapes.operator()<float>({1, 2, 3}, {256, 1000, 4096});
+  check_shapes.operator()<double>({2, 32}, {1000, 4096});
   // The premise: Eigen's own product of the same float operands does depend on the assumed L1.
   sb::Matrix<float> a(2, 4096), b(4096, 64);
   sb::fill_standard_normal(a, rng);
