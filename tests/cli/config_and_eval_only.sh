@@ -5,10 +5,12 @@
 # - flags override the file; unknown keys, wrong types and invalid values are refused with the key's
 #   path and the value;
 # - --eval-only RUN --episodes K evaluates the checkpoint with K episodes per meta-episode, writes
-#   eval.csv, beliefs.csv and summary.json, leaves the run untouched and is deterministic.
+#   eval.csv, beliefs.csv and summary.json, leaves the run untouched and is deterministic;
+# - tools/fingerprint.py gives a replay its run's digest, ignores timing fields, sees one ulp.
 # Usage: config_and_eval_only.sh EXAMPLE_BINARY
 set -euo pipefail
 bin="$1"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 fails=0
@@ -58,6 +60,23 @@ if command -v script > /dev/null; then
 fi
 check "replay: same eval.csv" 'diff <(strip_wall "$dir/a/eval.csv") <(strip_wall "$dir/b/eval.csv") > /dev/null'
 check "replay: same training state" '[ "$("$bin" --checkpoint-digest "$dir/a")" = "$("$bin" --checkpoint-digest "$dir/b")" ]'
+# tools/fingerprint.py: equal for a replay, blind to timing fields, changed by one statistic's last digit.
+fp() { python3 "$root/tools/fingerprint.py" "$1" | cut -d' ' -f1; }
+check "fingerprint: a replay has its run's fingerprint" '[ -n "$(fp "$dir/a")" ] && [ "$(fp "$dir/a")" = "$(fp "$dir/b")" ]'
+python3 - "$dir/a" "$dir/fp" <<"PY"
+import json, os, shutil, sys
+src, dst = sys.argv[1], sys.argv[2]
+for name, edit in (("timing", lambda r: dict(r, seconds_rl_updates=r["seconds_rl_updates"] + 1.0, peak_rss_bytes=1)),
+                   ("value", lambda r: dict(r, q_loss=r["q_loss"] * (1 + 2 ** -52)))):
+    os.makedirs(os.path.join(dst, name))
+    shutil.copy(os.path.join(src, "eval.csv"), os.path.join(dst, name, "eval.csv"))
+    lines = [json.loads(l) for l in open(os.path.join(src, "metrics.jsonl"))]
+    lines[-1] = edit(lines[-1])
+    with open(os.path.join(dst, name, "metrics.jsonl"), "w") as f:
+        f.writelines(json.dumps(l) + "\n" for l in lines)
+PY
+check "fingerprint: timing fields do not count" '[ "$(fp "$dir/a")" = "$(fp "$dir/fp/timing")" ]'
+check "fingerprint: one ulp of one statistic does" '[ "$(fp "$dir/a")" != "$(fp "$dir/fp/value")" ]'
 check "replay: same config.json" 'cmp -s "$dir/a/config.json" "$dir/b/config.json"'
 "$bin" --config "$dir/a/config.json" --dump-config > "$dir/dumped.json"
 check "--dump-config of a config.json is that file" 'cmp -s "$dir/a/config.json" "$dir/dumped.json"'
