@@ -115,21 +115,30 @@ static void BM_ReferenceIteration(benchmark::State& state) {
   Trainer::Config c = reference_config();
   c.threads = state.range(0);
   c.products = state.range(1) == 1 ? sb::ProductPrecision::bfloat16 : sb::ProductPrecision::float32;
+  const auto timed_iteration = sb::Index(state.range(2));
   Trainer trainer = make_trainer(c, rng);
   trainer.step(rng);  // the first iteration also fills the initial pool
+  // Later iterations sample their batches from larger buffers (648,000 env steps at iteration 200):
+  // fill them as iterations 2 .. timed_iteration - 1 would, 25 meta-episodes each on random train
+  // tasks, without their updates, which change the cost of none of the timed work.
+  for (sb::Index i = 2; i < timed_iteration; ++i)
+    for (int k = 0; k < 25; ++k) trainer.collect_meta_episode(sb::Index(sb::uniform_index(rng, 80)), false, rng);
   for (auto _ : state) trainer.step(rng);
   const auto& s = trainer.last_stats();
+  state.counters["env_steps"] = double(s.env_steps);
   state.counters["collection_s"] = s.collection_seconds;
   state.counters["rl_updates_s"] = s.rl_seconds;
   state.counters["vae_updates_s"] = s.vae_seconds;
   // The RL updates' dense products against the 1-core peak (0.5 would be both cores at peak).
   state.counters["rl_fraction_of_peak"] = rl_update_flops(4096) * 1000 / s.rl_seconds / sb::bench::measured_peak_flops();
 }
-// Args: threads, products (0 float32, 1 bfloat16 where the build has AVX512-BF16).
+// Args: threads, products (0 float32, 1 bfloat16 where the build has AVX512-BF16), the iteration
+// timed (2: just after the initial pool; 200: the buffers of a 200-iteration run, 2 threads only).
 static void iteration_args(benchmark::internal::Benchmark* b) {
-  for (const int threads : {1, 2})
-    for (int products = 0; products < (sb::detail::bf16_products_available ? 2 : 1); ++products)
-      b->Args({threads, products});
+  for (const int timed_iteration : {2, 200})
+    for (const int threads : {1, 2})
+      for (int products = 0; products < (sb::detail::bf16_products_available ? 2 : 1); ++products)
+        if (threads == 2 || timed_iteration == 2) b->Args({threads, products, timed_iteration});
 }
 BENCHMARK(BM_ReferenceIteration)->Apply(iteration_args)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
