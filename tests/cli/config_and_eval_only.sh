@@ -64,12 +64,16 @@ check "replay: same training state" '[ "$("$bin" --checkpoint-digest "$dir/a")" 
 fp() { python3 "$root/tools/fingerprint.py" "$1" | cut -d' ' -f1; }
 check "fingerprint: a replay has its run's fingerprint" '[ -n "$(fp "$dir/a")" ] && [ "$(fp "$dir/a")" = "$(fp "$dir/b")" ]'
 python3 - "$dir/a" "$dir/fp" <<"PY"
-import json, os, shutil, sys
+import json, os, sys
 src, dst = sys.argv[1], sys.argv[2]
 for name, edit in (("timing", lambda r: dict(r, seconds_rl_updates=r["seconds_rl_updates"] + 1.0, peak_rss_bytes=1)),
                    ("value", lambda r: dict(r, q_loss=r["q_loss"] * (1 + 2 ** -52)))):
     os.makedirs(os.path.join(dst, name))
-    shutil.copy(os.path.join(src, "eval.csv"), os.path.join(dst, name, "eval.csv"))
+    rows = [l.rstrip("\n").split(",") for l in open(os.path.join(src, "eval.csv"))]
+    if name == "timing":  # wall_seconds is the third column
+        rows = rows[:1] + [r[:2] + ["0.5"] + r[3:] for r in rows[1:]]
+    with open(os.path.join(dst, name, "eval.csv"), "w") as f:
+        f.writelines(",".join(r) + "\n" for r in rows)
     lines = [json.loads(l) for l in open(os.path.join(src, "metrics.jsonl"))]
     lines[-1] = edit(lines[-1])
     with open(os.path.join(dst, name, "metrics.jsonl"), "w") as f:
