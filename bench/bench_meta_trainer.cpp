@@ -8,6 +8,7 @@
 
 #include "peak.hpp"
 
+#include <cstdint>
 #include <utility>
 #include <vector>
 
@@ -119,10 +120,15 @@ static void BM_ReferenceIteration(benchmark::State& state) {
   Trainer trainer = make_trainer(c, rng);
   trainer.step(rng);  // the first iteration also fills the initial pool
   // Later iterations sample their batches from larger buffers (648,000 env steps at iteration 200):
-  // fill them as iterations 2 .. timed_iteration - 1 would, 25 meta-episodes each on random train
-  // tasks, without their updates, which change the cost of none of the timed work.
+  // fill them as the collections of iterations 2 .. timed_iteration - 1 would (step()'s loop: random
+  // train tasks, rollouts_per_task each), without their updates, which change the cost of none of
+  // the timed work.
+  const auto train_count = std::uint64_t(trainer.tasks().train_tasks().size());
   for (sb::Index i = 2; i < timed_iteration; ++i)
-    for (int k = 0; k < 25; ++k) trainer.collect_meta_episode(sb::Index(sb::uniform_index(rng, 80)), false, rng);
+    for (sb::Index k = 0; k < c.tasks_per_iteration; ++k) {
+      const auto t = sb::Index(sb::uniform_index(rng, train_count));
+      for (sb::Index r = 0; r < c.rollouts_per_task; ++r) trainer.collect_meta_episode(t, false, rng);
+    }
   for (auto _ : state) trainer.step(rng);
   const auto& s = trainer.last_stats();
   state.counters["env_steps"] = double(s.env_steps);
