@@ -14,6 +14,7 @@
 /// cost (the C library's sincos saves and restores the rounding mode on every call).
 #pragma once
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/portability.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -82,11 +83,11 @@ inline void sincos(__m512d x, __m512d& c, __m512d& s) {
   r = _mm512_fnmadd_pd(q, _mm512_set1_pd(half_pi_3), r);
   const __m512d r2 = _mm512_mul_pd(r, r);
   __m512d ps = _mm512_set1_pd(t[17]);  // sin r = r + r^3 (t3 + r^2 (t5 + ... + r^2 t17))
-#pragma GCC unroll 8
+  SIMBELIEF_UNROLL(8)
   for (int n = 15; n >= 3; n -= 2) ps = _mm512_fmadd_pd(ps, r2, _mm512_set1_pd(t[n]));
   const __m512d sin_r = _mm512_fmadd_pd(_mm512_mul_pd(ps, r2), r, r);
   __m512d pc = _mm512_set1_pd(t[18]);  // cos r = 1 - r^2/2 + r^4 (t4 + ... + r^2 t18)
-#pragma GCC unroll 8
+  SIMBELIEF_UNROLL(8)
   for (int n = 16; n >= 4; n -= 2) pc = _mm512_fmadd_pd(pc, r2, _mm512_set1_pd(t[n]));
   const __m512d cos_r = _mm512_fmadd_pd(_mm512_mul_pd(pc, r2), r2,
                                         _mm512_fnmadd_pd(r2, _mm512_set1_pd(0.5), _mm512_set1_pd(1.0)));

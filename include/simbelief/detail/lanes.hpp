@@ -9,6 +9,7 @@
 /// after the other on one thread, or side by side on two. A lane is bound to the calling thread with
 /// LaneScope; code running on the lane itself sees no lane, so nothing nests.
 #pragma once
+#include <simbelief/detail/portability.hpp>  // cpu_relax
 #include <simbelief/detail/product_precision.hpp>
 
 #include <Eigen/Core>
@@ -21,14 +22,6 @@
 #include <utility>
 
 namespace simbelief::detail {
-
-inline void cpu_relax() noexcept {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#elif defined(__aarch64__)
-  asm volatile("yield");
-#endif
-}
 
 /// One worker thread that runs one job at a time. A caller claims the idle lane (try_claim), posts
 /// a job, and later either takes the job back if the lane has not started it (try_cancel: the
