@@ -3,9 +3,9 @@
 /// @brief Private kernels shared by BasicLinear and BasicMLP: y = act(W x + b) and its backward.
 #pragma once
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/activation.hpp>
 #include <simbelief/detail/gemm.hpp>
 #include <simbelief/detail/lanes.hpp>
-#include <simbelief/nn/activation.hpp>
 
 namespace simbelief::detail {
 
