@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief Checkpoint files: a versioned container of named sections with per-section checksums,
-/// written atomically (temporary file, flush, fsync, rename) so the last good file survives any
-/// failure, and read back with every byte checked.
+/// written atomically (io/file.hpp: temporary file, flush, fsync, rename) so the last good file
+/// survives any failure, and read back with every byte checked.
 ///
 /// Layout (little-endian): magic "SIMBCKPT", u32 format version, u32 section count, then per
 /// section: u32 name length, name, u64 payload length, u64 FNV-1a checksum of name and payload,
@@ -10,11 +10,11 @@
 /// The section payloads are OutputArchive streams (core/serialization.hpp).
 #pragma once
 #include <simbelief/core/error.hpp>
+#include <simbelief/io/file.hpp>
 
 #include <algorithm>
 #include <concepts>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -24,9 +24,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <fcntl.h>
-#include <unistd.h>
 
 namespace simbelief {
 
@@ -397,59 +394,10 @@ class CheckpointReader {
   std::vector<detail::CheckpointSection> sections_;
 };
 
-/// Writes a file atomically: `write(os)` fills a temporary file in the same folder, which is
-/// flushed and fsync'ed, then renamed over `path`. On any failure `path` is left as it was.
-/// @throws SerializationError naming the file on failure.
-template <class Writer>
-  requires std::invocable<Writer&, std::ostream&>
-void write_file_atomically(const std::filesystem::path& path, Writer&& write) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream os(tmp, std::ios::binary | std::ios::trunc);
-    if (!os) throw SerializationError("cannot open " + tmp.string() + " for writing");
-    try {
-      write(static_cast<std::ostream&>(os));
-    } catch (...) {  // no half-written temporary left behind; `path` is untouched
-      os.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw;
-    }
-    os.flush();
-    if (!os) {
-      os.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw SerializationError("writing " + tmp.string() + " failed (disk full?)");
-    }
-  }
-  // fsync the data before the rename makes it visible under the final name.
-  const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw SerializationError("renaming " + tmp.string() + " to " + path.string() + " failed: " + ec.message());
-}
-/// Writes `bytes` to `path` atomically (see above).
-inline void write_file_atomically(const std::filesystem::path& path, const std::string& bytes) {
-  write_file_atomically(path, [&bytes](std::ostream& os) { os.write(bytes.data(), std::streamsize(bytes.size())); });
-}
 /// Writes a checkpoint file atomically, streaming the sections (no encoded copy in memory).
 inline void write_checkpoint_atomically(const std::filesystem::path& path,
                                         const std::vector<std::pair<std::string, std::string>>& sections) {
   write_file_atomically(path, [&sections](std::ostream& os) { write_checkpoint(os, sections); });
-}
-
-/// Reads a whole file. @throws SerializationError naming the file when it cannot be read.
-inline std::string read_file(const std::filesystem::path& path) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw SerializationError("cannot open " + path.string());
-  std::string bytes((std::istreambuf_iterator<char>(is)), std::istreambuf_iterator<char>());
-  if (is.bad()) throw SerializationError("reading " + path.string() + " failed");
-  return bytes;
 }
 
 }  // namespace simbelief
