@@ -42,7 +42,7 @@ if(SIMBELIEF_WITH_MUJOCO)
                         "(or configure with -DSIMBELIEF_WITH_MUJOCO=OFF)")
   endif()
   # Debian's mujoco::mujoco lists /usr/include/libqhull_r/, which exists only with libqhull-dev; keep
-  # only the include directories that exist, so configure works either way (environments.md §1).
+  # only the include directories that exist, so configure works either way (docs/environments.md §1).
   get_target_property(_simbelief_mj_inc mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
   if(_simbelief_mj_inc)
     set(_simbelief_mj_kept "")
@@ -61,7 +61,7 @@ if(SIMBELIEF_WITH_MUJOCO)
 endif()
 if(SIMBELIEF_WITH_BULLET)
   # pkg-config, not BulletConfig.cmake (its include path is relative and it lists BulletInverseDynamics from
-  # the -extras package; environments.md §1). The double-precision build, as pybullet uses. Not REQUIRED, so
+  # the -extras package; docs/environments.md §1). The double-precision build, as pybullet uses. Not REQUIRED, so
   # that the error can name the Debian package.
   find_package(PkgConfig)
   if(PKG_CONFIG_FOUND)
@@ -81,7 +81,10 @@ endif()
 
 # Flags for the project's own test, benchmark and example targets only; never put on the INTERFACE target.
 function(simbelief_target_options target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -fconcepts-diagnostics-depth=2)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -fconcepts-diagnostics-depth=2)  # a GCC option; clang rejects it
+  endif()
   if(SIMBELIEF_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
