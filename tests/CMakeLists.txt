@@ -1,9 +1,19 @@
 find_package(doctest REQUIRED)
 
-# One runner, a few translation units (one per include folder) to keep 2-core builds short.
+# One runner; each file tests one header and is named after it (tests/<folder>/test_<header>.cpp).
 add_executable(simbelief_tests
   main.cpp
-  core/test_core.cpp
+  core/test_concepts.cpp
+  core/test_random.cpp
+  core/test_math.cpp
+  core/test_serialization.cpp
+  core/test_error.cpp
+  core/test_checkpoint.cpp
+  detail/test_box_muller.cpp
+  detail/test_exact_sqrt.cpp
+  detail/test_gemm.cpp
+  detail/test_dense.cpp
+  detail/test_lanes.cpp
   nn/test_mlp.cpp
   nn/test_gru.cpp
   nn/test_norm.cpp
