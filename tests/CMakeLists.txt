@@ -26,8 +26,10 @@ add_executable(simbelief_tests
   model/test_latent_dynamics.cpp
   training/test_meta_trainer.cpp
   optim/test_adam.cpp
+  optim/test_block_adam.cpp
   distributions/test_distributions.cpp
   rl/test_sac.cpp
+  rl/test_task_replay.cpp
   env/test_point_robot.cpp
   env/test_bamdp_wrapper.cpp
   env/test_panda.cpp)
