@@ -93,6 +93,10 @@ function(simbelief_target_options target)
     # depends on the tuning -march=native picks (Zen tunings avoid FMA chains up to 256 bits): the
     # same seed then trains differently on two CPU models. Off, only the library's explicit FMAs fuse.
     target_compile_options(${target} PRIVATE -ffp-contract=off)
+  elseif(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    # clang fuses only within one expression by default; the tests that check the library's bits
+    # against scalar recurrences (e.g. Adam's) assume GCC's default, fusing across statements.
+    target_compile_options(${target} PRIVATE -ffp-contract=fast)
   endif()
   if(SIMBELIEF_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
