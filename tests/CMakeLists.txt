@@ -3,6 +3,7 @@ find_package(doctest REQUIRED)
 # One runner; each file tests one header and is named after it (tests/<folder>/test_<header>.cpp).
 add_executable(simbelief_tests
   main.cpp
+  support/test_allocation_counter.cpp
   core/test_concepts.cpp
   core/test_random.cpp
   core/test_math.cpp
