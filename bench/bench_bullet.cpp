@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Env steps per second of the three Panda tasks on the Bullet backends, beside KinematicPandaReach in the
-// same run (environments.md §3: the Bullet prototype's ~1,000 env steps/s at 50 solver iterations,
+// same run (docs/environments.md §3: the Bullet prototype's ~1,000 env steps/s at 50 solver iterations,
 // ~1,650 at 20, ~2,000 at 10).
 //
 // An env step is the task layer's action law (IK) plus 20 Bullet substeps of 1/500 s; every 50 steps

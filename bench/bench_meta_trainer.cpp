@@ -4,6 +4,7 @@
 // and one full iteration of the `reference` schedule (25 meta-episodes, 1000 RL updates, 25 VAE
 // updates; the VAE updates run beside the RL updates with threads = 2).
 #include <simbelief/simbelief.hpp>
+#include <simbelief/presets/point_robot.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include "peak.hpp"
@@ -16,29 +17,16 @@ namespace sb = simbelief;
 using Trainer = sb::MetaTrainer<sb::PointRobotTasks>;
 
 namespace {
+// The point-robot reference preset (presets/point_robot.hpp), with one change: `iterations` out of
+// reach, so that step() never reports the end of training however many iterations a benchmark runs.
 Trainer::Config reference_config() {
-  Trainer::Config c;
-  auto& e = c.learner.vae.encoder;
-  e.action_embedding = 0;
-  e.reward_embedding = 8;
-  c.learner.vae.decoder.hidden = {64, 32};
-  c.learner.vae.kl_weight = 0.1;
-  c.learner.dynamics.reward = {.hidden = {64, 32}};
-  c.learner.dynamics.transition = {.hidden = {64}, .output_activation = sb::Activation::relu};
-  c.learner.dynamics.inverse = {.hidden = {64, 64}};
-  c.learner.dynamics.action_embedding = 0;
-  c.agent.policy.net = {.hidden = {128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3};
-  c.agent.critic.net = {.hidden = {128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3};
-  c.agent.policy_optimizer.lr = c.agent.critic_optimizer.lr = 7e-5;
-  c.agent.gamma = 0.9;
-  c.agent.alpha = 0.01;
-  c.agent.grad_clip_value = 18;
+  Trainer::Config c = sb::presets::point_robot::reference();
   c.iterations = 1000000;
   return c;
 }
 
 // Dense-product FLOPs of one RL update on n rows at the reference point sizes (d_o 3, d_a 2, K 10,
-// H 128), by the rule of the spec's performance model: a layer in -> out costs 2 n in out for its
+// H 128), by the usual dense-layer count: a layer in -> out costs 2 n in out for its
 // forward, the same for its weight gradient and the same for its input gradient, which is skipped
 // where nothing needs it (the first layer of psi_l, g, the policy and the critics in the critic
 // step). Elementwise work, norms, sampling and Adam are not counted.

@@ -11,7 +11,7 @@
 // also per CPU second, Google Benchmark's default.)
 //
 // BM_Mujoco{Reach,Push,PickAndPlace}_{Scripted,Random}: env steps per CPU second of the Panda tasks on
-// the MuJoCo backends (environments.md §4: ~2,100-2,400 env steps/s measured by the prototype). An env
+// the MuJoCo backends (docs/environments.md §4: ~2,100-2,400 env steps/s measured by the prototype). An env
 // step is the task layer's action law (IK) plus 20 MuJoCo substeps of 1/500 s with gravity
 // compensation; every 50 steps the episode ends and the next task of the seed-1 task set is reset
 // (BM_MujocoPandaReset times a reset and the first step alone). Scripted: the policies of

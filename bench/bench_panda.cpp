@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The Panda layer: env steps/s of KinematicPandaReach (scripted and random actions), and FK, Jacobian
-// and IK evaluations/s (environments.md §3: ~3 us per env step for IK on the Bullet prototype).
+// and IK evaluations/s (docs/environments.md §3: ~3 us per env step for IK on the Bullet prototype).
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/panda/kinematic_reach.hpp>
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // One SAC update (critic step, Polyak update, actor step) at the point-robot and cheetah sizes of
-// the reference (spec §1.12), on a fixed random batch, as the PyTorch peer in bench/compare/ does.
+// the reference (docs/algorithm.md §1.12), on a fixed random batch, as the PyTorch peer in bench/compare/ does.
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/rl/sac.hpp>
 #include <simbelief/rl/tanh_gaussian_policy.hpp>

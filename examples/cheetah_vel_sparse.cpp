@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Cheetah-Vel-Sparse (MuJoCo; environments.md §6, algorithm.md §6.3, §7): train,
+// SimBelief on Cheetah-Vel-Sparse (MuJoCo; docs/environments.md §6, docs/algorithm.md §6.3, §7): train,
 // evaluate in distribution and on out-of-distribution target-velocity ranges (the paper's [3, 4], [4, 5]).
 //   cheetah_vel_sparse --preset fast --seed 1 --velocity-range 3 4 --velocity-range 4 5 --out results/cheetah_fast_s1
 // Built only with -DSIMBELIEF_WITH_MUJOCO=ON.
 #include "common/meta_run.hpp"
 
 #include <simbelief/adapters/mujoco/cheetah_vel_sparse.hpp>
+#include <simbelief/presets/cheetah_vel_sparse.hpp>
 
 #include <cstring>
 #include <stdexcept>
@@ -16,75 +17,14 @@ using Trainer = sb::MetaTrainer<Tasks>;
 using OodSets = std::vector<std::pair<std::string, Tasks>>;
 
 namespace {
-// The reference code's values (online_config/args_cheetah_vel_sparse.py, spec §7 column 2).
-Trainer::Config reference_preset() {
-  Trainer::Config c;
-  auto& vae = c.learner.vae;
-  vae.encoder.hidden_dim = 128;
-  vae.encoder.latent_dim = 10;
-  vae.encoder.action_embedding = 16;
-  vae.encoder.state_embedding = 32;
-  vae.encoder.reward_embedding = 16;
-  vae.decoder.state_embedding = 32;
-  vae.decoder.hidden = {64, 64};
-  vae.kl_weight = 1.0;
-  auto& dyn = c.learner.dynamics;
-  dyn.reward = {.hidden = {64, 64}};
-  dyn.transition = {.hidden = {64}, .output_activation = sb::Activation::relu};  // trunk [64, 64]
-  dyn.inverse = {.hidden = {64, 64}};
-  dyn.action_embedding = 16;
-  dyn.transition_width = 64;
-  c.learner.vae_optimizer.lr = 3e-4;
-  c.learner.decoder_optimizer.lr = 3e-4;
-  c.agent.policy.net = {.hidden = {128, 128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3};
-  c.agent.critic.net = {.hidden = {128, 128, 128}, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3};
-  c.agent.policy_optimizer.lr = 3e-4;
-  c.agent.critic_optimizer.lr = 3e-4;
-  c.agent.gamma = 0.99;
-  c.agent.alpha = 0.2;
-  c.agent.tau = 0.005;
-  c.agent.grad_clip_value = 18;
-  c.wrapper.episodes_per_task = 2;
-  c.iterations = 1000;
-  c.rl_updates_per_iteration = 2000;
-  c.vae_updates_per_iteration = 20;
-  c.vae_buffer_capacity = 100000;
-  c.policy_buffer_capacity = 1000000;
-  return c;
-}
-
-// Tuned for 2 cores and a 30-minute budget; every difference from `reference` is listed in
-// docs/results.md with its reason.
-Trainer::Config fast_preset() {
-  Trainer::Config c = reference_preset();
-  c.iterations = 120;  // about 19 minutes with one thread on the shared 2 cores (docs/results.md, round 4)
-  c.initial_rollouts = 1;
-  c.rollouts_per_task = 2;
-  c.rl_updates_per_iteration = 200;
-  c.meta_batch = 8;
-  c.batch_per_task = 128;  // 1,024 rows: pilots at 512 rows saturated the policy within 5-10 iterations
-  c.vae_updates_per_iteration = 5;
-  c.vae_sequences_per_task = 1;
-  c.vae_buffer_capacity = 20000;
-  c.policy_buffer_capacity = 100000;
-  // The reference's global-norm bisimulation loss spiked to 1e2-1e4 and drove the divergence of
-  // the first fast run; the per-pair (DBC) form stays at ~0.5 (docs/results.md).
-  c.learner.bisim_form = sb::BisimLossForm::per_pair;
-  // alpha 0.2 (the reference's) keeps the policy near maximal entropy against rewards of at most 2
-  // per step, and its deterministic mean jumps between regimes; 0.1 learned steadily (round 4).
-  c.agent.alpha = 0.1;
-  return c;
-}
-
 // The environment part of the config ("tasks" in config.json): the task family and the OOD sets.
 struct CheetahEnv {
   sb::CheetahVelSparseTasksConfig tasks{};
   std::vector<double> ood_velocity_ranges;  // pairs lo, hi of the out-of-distribution task sets
 };
 
-// The environment part of the fast preset: the torso's absolute x is not observed (it grows with
-// the distance run; the reference observes it).
-void fast_env(CheetahEnv& env) { env.tasks.env.observe_x_position = false; }
+// The environment part of the fast preset (presets::cheetah_vel_sparse::fast_tasks).
+void fast_env(CheetahEnv& env) { sb::presets::cheetah_vel_sparse::fast_tasks(env.tasks); }
 template <class V, class C>
   requires std::same_as<std::remove_const_t<C>, CheetahEnv>
 void describe(V& v, C& c) {
@@ -152,7 +92,8 @@ int main(int argc, char** argv) {
   ex.program = "cheetah_vel_sparse";
   ex.environment = "CheetahVelSparse";
   ex.default_out = "results/cheetah_vel_sparse";
-  ex.presets = {{"fast", fast_preset}, {"reference", reference_preset}};
+  ex.presets = {{"fast", sb::presets::cheetah_vel_sparse::fast<Trainer::Config>},  // presets/cheetah_vel_sparse.hpp
+                {"reference", sb::presets::cheetah_vel_sparse::reference<Trainer::Config>}};
   // The environment defaults follow the preset (the driver's presets hold the trainer part only);
   // a --config file's "tasks" section still overrides them.
   if (preset_named(argc, argv) != "reference") fast_env(ex.env);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Panda-Pick-And-Place (environments.md §3-§6, algorithm.md §6.5, §7) on the Bullet or the
+// SimBelief on Panda-Pick-And-Place (docs/environments.md §3-§6, docs/algorithm.md §6.5, §7) on the Bullet or the
 // MuJoCo backend: train, evaluate; `--baselines` prints the random, zero-action and scripted policies'
 // success.
 //   panda_pick_and_place --preset fast --seed 1 --out results/panda_pick_and_place_fast_s1

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Panda-Push (environments.md §3-§6, algorithm.md §6.5, §7) on the Bullet or the MuJoCo
+// SimBelief on Panda-Push (docs/environments.md §3-§6, docs/algorithm.md §6.5, §7) on the Bullet or the MuJoCo
 // backend: train, evaluate; `--baselines` prints the random, zero-action and scripted policies' success.
 //   panda_push --preset fast --seed 1 --out results/panda_push_fast_s1
 //   panda_push --backend mujoco --preset fast --seed 1 --out results/panda_push_mujoco_fast_s1

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Panda-Reach (environments.md §3-§6, algorithm.md §6.5, §7): train, evaluate;
+// SimBelief on Panda-Reach (docs/environments.md §3-§6, docs/algorithm.md §6.5, §7): train, evaluate;
 // `--baselines` prints the random, zero-action and scripted policies' success.
 //   panda_reach --backend kinematic --preset fast --seed 1 --out results/panda_reach_fast_s1
 //   panda_reach --backend bullet --preset fast --seed 1 --out results/panda_reach_bullet_fast_s1

@@ -5,7 +5,7 @@ Times one SAC update (critic step + Polyak update + actor step) on a fixed,
 pre-generated random batch, so no replay sampling is timed.  The C++ side
 (BM_SACUpdatePoint/<rows>, BM_SACUpdateCheetah/<rows>) does the same.
 
-One update (see docs: algorithm spec sections 1.9, 1.10, 3.6, 4):
+One update (docs/algorithm.md §1.9, §1.10, §3.6, §4):
   critic:  a' ~ pi(x') (no grad), y = r + (1-d) * gamma * (min(Q1',Q2')(x',a') - alpha*logp')
            L_Q = MSE(Q1(x,a), y) + MSE(Q2(x,a), y); backward; clamp grads to [-18, 18];
            one Adam step over both critics (lr 3e-4)

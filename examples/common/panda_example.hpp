@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The three Panda examples (panda_reach, panda_push, panda_pick_and_place) on the shared Example driver
-// (meta_run.hpp): presets (spec algorithm.md §7 panda columns), the "tasks" part of config.json per
+// (meta_run.hpp): presets (include/simbelief/presets/panda.hpp), the "tasks" part of config.json per
 // backend, the --backend dispatch (the backend picks the C++ task type, so it is read before the driver
 // runs: from --backend, else from the --config file or the checkpoint of --resume / --eval-only, else
 // the program's default), and `--baselines` (random, zero-action and scripted success on the seed's
@@ -10,6 +10,7 @@
 
 #include <simbelief/env/panda/kinematic_reach.hpp>
 #include <simbelief/env/panda/scripted_policies.hpp>
+#include <simbelief/presets/panda.hpp>
 #if defined(SIMBELIEF_WITH_BULLET) && SIMBELIEF_WITH_BULLET
 #include <simbelief/adapters/bullet/bullet.hpp>
 #endif
@@ -30,75 +31,8 @@ namespace sb = simbelief;
 namespace pa = simbelief::panda;
 using example::Json;
 
-enum class Task { reach, push, pick_and_place };
-
-// The reference code's values (online_config/args_panda_*.py, spec algorithm.md §7 panda columns).
-// Reach: N = 2 episodes per task, the code's value (the paper's table says 3; spec §8 B14: follow the
-// code), 2000 iterations (paper 1000), [128, 128] networks. Push: N = 3, 2000 iterations (paper 4000);
-// Pick-And-Place: N = 3, 4000 iterations; both [128, 128, 128] and 3 VAE meta-episodes per task.
-template <class C>
-C reference_preset(Task task) {
-  C c;
-  auto& vae = c.learner.vae;
-  vae.encoder.hidden_dim = 128;
-  vae.encoder.latent_dim = 5;
-  vae.encoder.action_embedding = 16;
-  vae.encoder.state_embedding = 32;
-  vae.encoder.reward_embedding = 16;
-  vae.decoder.state_embedding = 32;
-  vae.decoder.hidden = {64, 32};
-  vae.kl_weight = 0.1;
-  auto& dyn = c.learner.dynamics;
-  dyn.reward = {.hidden = {64, 32}};
-  dyn.transition = {.hidden = {64}, .output_activation = sb::Activation::relu};  // trunk [64, 64]
-  dyn.inverse = {.hidden = {64, 64}};
-  dyn.action_embedding = 16;
-  dyn.transition_width = 64;
-  c.learner.vae_optimizer.lr = 1e-3;
-  c.learner.decoder_optimizer.lr = 1e-3;
-  const std::vector<sb::Index> hidden = task == Task::reach ? std::vector<sb::Index>{128, 128}
-                                                            : std::vector<sb::Index>{128, 128, 128};
-  c.agent.policy.net = {.hidden = hidden, .init = sb::InitScheme::rlkit, .last_layer_init = 1e-3};
-  c.agent.critic.net = {.hidden = hidden, .init = sb::InitScheme::rlkit, .last_layer_init = 3e-3};
-  c.agent.policy_optimizer.lr = 7e-5;
-  c.agent.critic_optimizer.lr = 7e-5;
-  c.agent.gamma = 0.9;
-  c.agent.alpha = 0.01;
-  c.agent.tau = 0.005;
-  c.agent.grad_clip_value = 18;
-  c.wrapper.episodes_per_task = task == Task::reach ? 2 : 3;
-  c.iterations = task == Task::pick_and_place ? 4000 : 2000;
-  c.rl_updates_per_iteration = 1000;
-  c.vae_updates_per_iteration = 25;
-  c.vae_sequences_per_task = task == Task::reach ? 2 : 3;
-  c.vae_buffer_capacity = 50000;
-  c.policy_buffer_capacity = 1000000;
-  return c;
-}
-
-// Tuned for 2 cores and a 30-minute budget; every difference from `reference` is listed in
-// docs/results.md with its reason. Reach (kinematic backend) as before; Push and Pick-And-Place simulate
-// ~800 env steps/s on Bullet (~900-1,700 on MuJoCo), so they also collect fewer meta-episodes per iteration.
-template <class C>
-C fast_preset(Task task) {
-  C c = reference_preset<C>(task);
-  c.batch_per_task = 64;
-  c.vae_updates_per_iteration = 10;
-  c.agent.policy_optimizer.lr = 3e-4;
-  c.agent.critic_optimizer.lr = 3e-4;
-  c.vae_buffer_capacity = 20000;
-  c.policy_buffer_capacity = 100000;
-  if (task == Task::reach) {
-    c.iterations = 150;
-    c.rl_updates_per_iteration = 150;
-  } else {
-    c.iterations = 100;
-    c.rl_updates_per_iteration = 120;
-    c.initial_rollouts = 2;
-    c.rollouts_per_task = 2;
-  }
-  return c;
-}
+// The task a program runs and its presets (docs/algorithm.md §7 panda columns).
+using Task = sb::presets::panda::Task;
 
 // ---- the "tasks" part of config.json ----
 /// The environment part of an example's config: the backend's name and the task set's Config.
@@ -272,7 +206,7 @@ int print_baselines(const Spec& spec, const std::string& backend, std::uint64_t 
   sb::Rng task_rng(seed);
   const Tasks tasks(config, task_rng);
   sb::Rng rng(seed + 2);
-  const sb::Index n = reference_preset<TrainerConfig>(spec.task).wrapper.episodes_per_task;
+  const sb::Index n = sb::presets::panda::reference<TrainerConfig>(spec.task).wrapper.episodes_per_task;
   const double random = baseline_success(tasks, n, rng, [](const Env&, Eigen::VectorXd& a, sb::Rng& r) {
     for (sb::Index d = 0; d < a.size(); ++d) a(d) = sb::uniform(r, -1.0, 1.0);
   });
@@ -354,8 +288,8 @@ int run(int argc, char** argv, const Spec& spec, const std::string& backend) {
   ex.environment = spec.environment;
   ex.default_out = spec.default_out;
   const Task task = spec.task;
-  ex.presets = {{"fast", [task] { return fast_preset<TrainerConfig>(task); }},
-                {"reference", [task] { return reference_preset<TrainerConfig>(task); }}};
+  ex.presets = {{"fast", [task] { return sb::presets::panda::fast<TrainerConfig>(task); }},
+                {"reference", [task] { return sb::presets::panda::reference<TrainerConfig>(task); }}};
   ex.default_eval_every = [](const std::string&) { return 10L; };  // log_interval 10
   ex.env.backend = backend;
   ex.env_flags = {"--backend", "--obs-position-scale"};

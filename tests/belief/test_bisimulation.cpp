@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// belief/bisimulation.hpp: the pairing rule, the spec §9 item 6 toy, and gradients of both forms.
+// belief/bisimulation.hpp: the pairing rule, the docs/algorithm.md §9 item 6 toy, and gradients of both forms.
 #include <doctest/doctest.h>
 #include <simbelief/belief/bisimulation.hpp>
 
@@ -30,7 +30,7 @@ TEST_CASE("bisimulation pairing: task-axis reversal and random derangement") {
   }
 }
 
-TEST_CASE("bisimulation loss: the spec §9 item 6 toy gives 1.62") {
+TEST_CASE("bisimulation loss: the docs/algorithm.md §9 item 6 toy gives 1.62") {
   // M = 2 tasks, B = 1, K = 1, F = 1.
   sb::Rng rng(0);
   const auto partner = sb::bisim_partners(2, 1, sb::BisimPairing::task_reversal, rng);

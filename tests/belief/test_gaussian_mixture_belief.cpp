@@ -18,7 +18,7 @@ MatrixXd random(sb::Index r, sb::Index c, sb::Rng& rng, double scale) {
 }  // namespace mixture_test
 using mixture_test::random;
 
-TEST_CASE("mixture belief without offset equals the moment-matched mixture (spec §9 item 3)") {
+TEST_CASE("mixture belief without offset equals the moment-matched mixture (docs/algorithm.md §9 item 3)") {
   sb::Rng rng(1);
   sb::GaussianMixtureBeliefd belief(1, 4, {}, rng);
   MatrixXd h = MatrixXd::Zero(4, 1);

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // belief/vae.hpp: the ELBO gradient check for every block, factorised == naive reconstruction,
-// hand values (spec §9 items 2 and 10), the B1 slicing property, allocation-free updates, config errors.
+// hand values (docs/algorithm.md §9 items 2 and 10), the B1 slicing property, allocation-free updates, config errors.
 #include <doctest/doctest.h>
 #include <simbelief/belief/vae.hpp>
 #include <simbelief/core/serialization.hpp>
@@ -107,7 +107,7 @@ TEST_CASE("VAE: factorised reconstruction equals the naive all-pairs decoder (T 
         }
 }
 
-TEST_CASE("VAE: KL chain to the previous posterior (spec §9 item 2)") {
+TEST_CASE("VAE: KL chain to the previous posterior (docs/algorithm.md §9 item 2)") {
   // K = 1, one sequence: q_0 = N(0.5, e^0), q_1 = N(1.0, e^-1).
   Matrix<double> mean(1, 2), logvar(1, 2);
   mean << 0.5, 1.0;
@@ -133,7 +133,7 @@ TEST_CASE("VAE: KL chain to the previous posterior (spec §9 item 2)") {
             .relative_error < 1e-6);
 }
 
-TEST_CASE("VAE: reconstruction aggregation hand values (spec §9 item 10) and the B1 slicing property") {
+TEST_CASE("VAE: reconstruction aggregation hand values (docs/algorithm.md §9 item 10) and the B1 slicing property") {
   const sb::Dims dims{.obs = 2, .act = 1};
   for (sb::RewardDecoding decoding : {sb::RewardDecoding::all_positions, sb::RewardDecoding::past_only}) {
     const std::string label = name(decoding);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// distributions/: hand-checked values (spec §9 items 1, 2, 3, 4, 7, 8) and gradient checks.
+// distributions/: hand-checked values (docs/algorithm.md §9 items 1, 2, 3, 4, 7, 8) and gradient checks.
 #include <doctest/doctest.h>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/distributions/gaussian_mixture.hpp>
@@ -31,7 +31,7 @@ Eigen::Map<const Eigen::VectorXd> vec(const MatrixXd& m) { return {m.data(), m.s
 }  // namespace dist_test
 using namespace dist_test;
 
-TEST_CASE("KL of diagonal Gaussians: the reference's kl_b1_b2 values (spec §9 item 1)") {
+TEST_CASE("KL of diagonal Gaussians: the reference's kl_b1_b2 values (docs/algorithm.md §9 item 1)") {
   CHECK(kl_b1_b2(m1(0), m1(0), m1(0), m1(std::log(4.0))) == doctest::Approx(0.806853).epsilon(1e-6));
   CHECK(kl_b1_b2(m1(0.4), m1(-1), m1(-0.2), m1(0.5)) == doctest::Approx(1.480135).epsilon(1e-6));
   CHECK(kl_b1_b2(m1(0.3), m1(0.7), m1(0.3), m1(0.7)) == doctest::Approx(0.0));
@@ -43,7 +43,7 @@ TEST_CASE("KL of diagonal Gaussians: the reference's kl_b1_b2 values (spec §9 i
   CHECK(kl_b1_b2(mu1, lv1, mu2, lv2) == doctest::Approx(0.403426).epsilon(1e-6));
 }
 
-TEST_CASE("KL to the previous posterior chain (spec §9 item 2)") {
+TEST_CASE("KL to the previous posterior chain (docs/algorithm.md §9 item 2)") {
   MatrixXd kl0, kl1;
   sb::kl_diagonal_gaussian<double>(m1(0.5), m1(0), m1(0), m1(0), kl0);
   sb::kl_diagonal_gaussian<double>(m1(1.0), m1(-1), m1(0.5), m1(0), kl1);
@@ -83,7 +83,7 @@ TEST_CASE("KL gradients with respect to all four parameters (double)") {
   CHECK(fb == b);
 }
 
-TEST_CASE("moment-matched mixture (spec §9 item 3) and its gradients") {
+TEST_CASE("moment-matched mixture (docs/algorithm.md §9 item 3) and its gradients") {
   MatrixXd mu, lv;
   sb::moment_match_mixture<double>(0.5, m1(0), m1(0), 0.5, m1(2), m1(0), mu, lv);
   CHECK(mu(0) == doctest::Approx(1.0));
@@ -117,7 +117,7 @@ TEST_CASE("moment-matched mixture (spec §9 item 3) and its gradients") {
   }
 }
 
-TEST_CASE("W2: diagonal closed form and the reference's per-dimension form (spec §9 item 4), gradients") {
+TEST_CASE("W2: diagonal closed form and the reference's per-dimension form (docs/algorithm.md §9 item 4), gradients") {
   MatrixXd mu1(2, 1), s1(2, 1), mu2(2, 1), s2(2, 1), w;
   mu1 << 3, 0;
   mu2 << 0, 0;
@@ -154,7 +154,7 @@ TEST_CASE("W2: diagonal closed form and the reference's per-dimension form (spec
   }
 }
 
-TEST_CASE("Gaussian NLL element and the bounded std head (spec §9 item 8), gradients") {
+TEST_CASE("Gaussian NLL element and the bounded std head (docs/algorithm.md §9 item 8), gradients") {
   MatrixXd out;
   sb::gaussian_nll<double>(m1(0), m1(2), m1(1), out);
   CHECK(out(0) == doctest::Approx(0.818147).epsilon(1e-6));
@@ -173,7 +173,7 @@ TEST_CASE("Gaussian NLL element and the bounded std head (spec §9 item 8), grad
   CHECK(check_gradient(loss, flat(target), vec(dt)).relative_error < 1e-6);
 }
 
-TEST_CASE("tanh-Gaussian log-prob hand values and log-std clamp (spec §9 item 7)") {
+TEST_CASE("tanh-Gaussian log-prob hand values and log-std clamp (docs/algorithm.md §9 item 7)") {
   sb::TanhGaussiand tg;
   auto logp = [&](double mean, double log_std, double u) {
     tg.evaluate(m1(mean), m1(log_std), m1((u - mean) / std::exp(log_std)));

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// BamdpWrapper<PointRobot> (spec §6.1, §5.3, §8 B6, §9 item 12).
+// BamdpWrapper<PointRobot> (docs/algorithm.md §6.1, §5.3, §8 B6, §9 item 12).
 #include <doctest/doctest.h>
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/point_robot.hpp>
@@ -44,7 +44,7 @@ TEST_CASE("BamdpWrapper: dimensions, policy-space box and meta-episode length") 
   CHECK(w.inner().action_high() == vec2(0.1, 0.1));
 }
 
-TEST_CASE("BamdpWrapper: action mapping (spec §9 item 12)") {
+TEST_CASE("BamdpWrapper: action mapping (docs/algorithm.md §9 item 12)") {
   Wrapped w(sb::PointRobot{});
   const Eigen::VectorXd m = w.map_action(vec2(1.0, -0.5));
   CHECK(m(0) == doctest::Approx(0.1).epsilon(1e-12));
@@ -128,7 +128,7 @@ TEST_CASE("BamdpWrapper: inner reset keeps the task and gives a start obs with f
   CHECK_FALSE(w.inner_reset());
 }
 
-TEST_CASE("BamdpWrapper: acting_observation follows fix_inner_boundary (spec §8 B6)") {
+TEST_CASE("BamdpWrapper: acting_observation follows fix_inner_boundary (docs/algorithm.md §8 B6)") {
   for (const bool fix : {false, true}) {
     Wrapped w = make_wrapper(3, 2, fix);
     sb::Rng rng{17};

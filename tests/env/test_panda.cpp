@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // The Panda layer (env/panda/): arm table, FK, Jacobian, DLS IK, panda-gym's action law, the three task
-// definitions, the kinematic backend and KinematicPandaReach (environments.md §3-§7, algorithm.md §6.5).
+// definitions, the kinematic backend and KinematicPandaReach (docs/environments.md §3-§7, docs/algorithm.md §6.5).
 #include <doctest/doctest.h>
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/env/panda/kinematic_reach.hpp>

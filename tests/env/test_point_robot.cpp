@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// PointRobot, PointRobotTasks and permutation_split (spec §5.1, §6.2, §6.6, §9 item 11).
+// PointRobot, PointRobotTasks and permutation_split (docs/algorithm.md §5.1, §6.2, §6.6, §9 item 11).
 #include <doctest/doctest.h>
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/env/task_split.hpp>
@@ -46,7 +46,7 @@ TEST_CASE("PointRobot: dimensions, action box and defaults") {
   CHECK(env.config().goal_radius == 0.3);
 }
 
-TEST_CASE("PointRobot: sparse reward boundary is inclusive (spec §9 item 11)") {
+TEST_CASE("PointRobot: sparse reward boundary is inclusive (docs/algorithm.md §9 item 11)") {
   const Eigen::Vector2d goal(0.0, 0.0);
   SUBCASE("distance 0.3 exactly -> reward 1 and goal state") {
     sb::PointRobot env = robot_at(goal, {0.3, 0.0});

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
-// model/latent_dynamics.hpp: L_dyn (paper eq. 4, spec §3.2) gradients for every parameter block and for
-// the belief samples, each loss part against an independent composition of the modules, the spec
+// model/latent_dynamics.hpp: L_dyn (paper eq. 4, docs/algorithm.md §3.2) gradients for every parameter block and for
+// the belief samples, each loss part against an independent composition of the modules, the docs/algorithm.md
 // §9 item 8 values through the std head, prediction/cache independence, allocation-free hot path,
 // config errors, parameter blocks and serialization.
 #include <doctest/doctest.h>
@@ -175,7 +175,7 @@ TEST_CASE("LatentDynamics: each loss part against an independent composition of 
   CHECK(evaluated.inverse == doctest::Approx(stats.inverse).epsilon(1e-12));
 }
 
-TEST_CASE("LatentDynamics: spec §9 item 8 through the model's std head (raw 0 -> 5.00005; NLL 0.818147)") {
+TEST_CASE("LatentDynamics: docs/algorithm.md §9 item 8 through the model's std head (raw 0 -> 5.00005; NLL 0.818147)") {
   sb::Rng rng(3);
   Dynamics dyn({.obs = d_o, .act = d_a}, K, small_config(0), rng);
   // g = 1 everywhere: the last layer of g has W = 0, b = 1.

@@ -71,7 +71,7 @@ bool bitwise_equal(const Eigen::Ref<const Eigen::MatrixXd>& a, const Eigen::Ref<
 }
 }  // namespace
 
-TEST_CASE_TEMPLATE("GRU cell hand values (algorithm.md §9 item 9)", S, float, double) {
+TEST_CASE_TEMPLATE("GRU cell hand values (docs/algorithm.md §9 item 9)", S, float, double) {
   Rng rng(1);
   simbelief::BasicGRU<S> gru(1, 1, {}, rng);
   REQUIRE(gru.parameters().size() == 12);

@@ -94,7 +94,7 @@ void kl_diagonal_gaussian_backward_first(ConstMatrixRef<S> mu_p, ConstMatrixRef<
   d_lv_p.array() = d_kl.array() * S(0.5) * ((lv_p.array() - lv_q.array()).exp() - S(1));
 }
 
-/// The reference's per-dimension 1-D Wasserstein-2 distance sqrt(dmu^2 + dsigma^2) (spec §3.3, D3),
+/// The reference's per-dimension 1-D Wasserstein-2 distance sqrt(dmu^2 + dsigma^2) (docs/algorithm.md §3.3, D3),
 /// elementwise on K x B means and standard deviations.
 template <class S>
 void wasserstein2_per_dimension(ConstMatrixRef<S> mu1, ConstMatrixRef<S> std1, ConstMatrixRef<S> mu2,
@@ -131,7 +131,7 @@ void wasserstein2_backward(ConstMatrixRef<S> mu1, ConstMatrixRef<S> std1, ConstM
 }
 
 /// Elementwise Gaussian negative log-likelihood without the constant, as the reference's latent
-/// transition loss (spec §3.2): 0.5 ((mean - target) / std)^2 + log std.
+/// transition loss (docs/algorithm.md §3.2): 0.5 ((mean - target) / std)^2 + log std.
 template <class S>
 void gaussian_nll(ConstMatrixRef<S> mean, ConstMatrixRef<S> std, ConstMatrixRef<S> target, Matrix<S>& out) {
   out.resize(mean.rows(), mean.cols());
@@ -150,7 +150,7 @@ void gaussian_nll_backward(ConstMatrixRef<S> mean, ConstMatrixRef<S> std, ConstM
 }
 
 /// The reference's bounded standard deviation head: lo + (hi - lo) * sigmoid(raw), in (lo, hi)
-/// (spec §1.5: lo = 1e-4, hi = 10).
+/// (docs/algorithm.md §1.5: lo = 1e-4, hi = 10).
 template <class S>
 S bounded_std(S raw, S lo = S(1e-4), S hi = S(10)) {
   const S s = raw >= S(0) ? S(1) / (S(1) + std::exp(-raw)) : std::exp(raw) / (S(1) + std::exp(raw));

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Two-component Gaussian mixture reduced to its first two moments (spec §2, paper eq. 7).
+/// @brief Two-component Gaussian mixture reduced to its first two moments (docs/algorithm.md §2, paper eq. 7).
 #pragma once
 #include <simbelief/core/types.hpp>
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief BamdpWrapper<Env>: N inner episodes of one task as one meta-episode (spec §6.1, §5.3).
+/// @brief BamdpWrapper<Env>: N inner episodes of one task as one meta-episode (docs/algorithm.md §6.1, §5.3).
 ///
 /// The reference's VariBadWrapper, as a value type:
 /// - A meta-episode is T = N * H steps (N = `episodes_per_task`, H = the inner episode length). `done`
@@ -12,14 +12,14 @@
 /// - When an inner episode ends and the BAMDP is not over, the inner env is reset at once (same task,
 ///   new start). `observation()` is then the terminal observation (flag 1), `start_observation()` the
 ///   new start (flag 0). `acting_observation()` is what the agent acts on next: the terminal
-///   observation by default, which reproduces the reference's boundary bug (spec §8 B6), or the new
+///   observation by default, which reproduces the reference's boundary bug (docs/algorithm.md §8 B6), or the new
 ///   start when `fix_inner_boundary` is set (the fix; the stored transition at the boundary still has
 ///   the terminal observation as its next observation).
 ///
 /// Randomness: `reset(rng)` takes exactly one draw from the caller's Rng to seed the wrapper's own Rng,
 /// which then drives every inner reset of that meta-episode. No pointer to the caller's Rng is kept.
 ///
-/// Warm-up note (spec §8 B5): the reference's point-robot warm-up samples random actions from the inner
+/// Warm-up note (docs/algorithm.md §8 B5): the reference's point-robot warm-up samples random actions from the inner
 /// env's own box ([-0.1, 0.1]^2) and feeds them to this wrapper as policy-space actions, so they move
 /// only +-0.01 per step and are stored as such. A trainer reproduces B5 by sampling uniformly in
 /// [inner().action_low(), inner().action_high()] and passing that to `step`; the fix samples in

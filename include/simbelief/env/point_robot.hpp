@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief PointRobot (Point-Robot-Sparse, spec §6.2) and its fixed task set PointRobotTasks (§5.1, §6.6).
+/// @brief PointRobot (Point-Robot-Sparse, docs/algorithm.md §6.2) and its fixed task set PointRobotTasks (§5.1, §6.6).
 ///
 /// A point in the plane moves by a clipped action toward a goal on the upper semicircle. The task is
 /// the goal. Rewards are the reference's: 1 if the next state is within `goal_radius` of the goal
@@ -184,7 +184,7 @@ class PointRobotTasks {
   const Config& config() const { return config_; }
 
   /// The same task set (angles, split, env config) with goals on a semicircle of another radius, for
-  /// out-of-distribution evaluation (spec §6.6). Throws ConfigError unless radius is finite and > 0.
+  /// out-of-distribution evaluation (docs/algorithm.md §6.6). Throws ConfigError unless radius is finite and > 0.
   PointRobotTasks with_radius(double radius) const {
     PointRobotTasks copy = *this;
     copy.config_.goal_semicircle_radius = radius;

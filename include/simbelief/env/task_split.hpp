@@ -3,7 +3,7 @@
 /// @brief TaskSplit, permutation_split (the reference's train/eval split) and fisher_yates_shuffle.
 ///
 /// The reference splits a fixed task set with `np.random.permutation(num_tasks)`: the first `num_train`
-/// ids of the permutation are the training tasks, the last `num_eval` the evaluation tasks (spec §5.1).
+/// ids of the permutation are the training tasks, the last `num_eval` the evaluation tasks (docs/algorithm.md §5.1).
 /// The permutation here is drawn with simbelief's own `uniform_index`, so it is bitwise reproducible on
 /// every standard library (it is not numpy's stream).
 #pragma once

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief LatentDynamics<Reward, Transition, Inverse>: the state encoder g and the latent transition,
-/// reward and inverse-dynamics models with the latent dynamics loss L_dyn (paper eq. 4, spec §3.2).
+/// reward and inverse-dynamics models with the latent dynamics loss L_dyn (paper eq. 4, docs/algorithm.md §3.2).
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
@@ -33,7 +33,7 @@ struct DynamicsStats {
 /// with weight decay 1e-5).
 enum class DynamicsPart { state_encoder, transition, reward, inverse };
 
-/// SimBelief's latent dynamics (ICLR 2025, paper eq. 4; released code, spec §1.4-1.7, §3.2, D8):
+/// SimBelief's latent dynamics (ICLR 2025, paper eq. 4; released code, docs/algorithm.md §1.4-1.7, §3.2, D8):
 ///
 /// - g: o -> R^F, MLP d_o -> state_encoder_hidden (ELU) -> F, linear output.
 /// - T_l([g(o), z], a) = (mu_T, sigma_T): ReLU(Linear(F+K -> aug)) and, if action_embedding > 0,
@@ -52,7 +52,7 @@ enum class DynamicsPart { state_encoder, transition, reward, inverse };
 /// (ae > 0), Transition, LayerNorm (layer_norm), T_l head; R_l state extractor, R_l action extractor
 /// (ae > 0), Reward; Inverse. `block_part(i)` names the model of block i.
 ///
-/// The prediction functions (for the bisimulation target, spec §3.3) use the modules' `predict` where
+/// The prediction functions (for the bisimulation target, docs/algorithm.md §3.3) use the modules' `predict` where
 /// they have one, so the training caches are untouched; a module without `predict` falls back to
 /// `forward`, which is still safe because loss_and_gradients runs its forward and backward together.
 ///

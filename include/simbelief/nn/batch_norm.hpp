@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief BasicBatchNorm1d<S> (BatchNorm1d, BatchNorm1dd): per-feature normalisation with the statistics
-/// of the current batch only, as the reference's inverse-dynamics model uses it (algorithm.md §1.7, B11).
+/// of the current batch only, as the reference's inverse-dynamics model uses it (docs/algorithm.md §1.7, B11).
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>

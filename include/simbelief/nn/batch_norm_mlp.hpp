@@ -2,7 +2,7 @@
 /// @file
 /// @brief BasicBatchNormMLP<S> (BatchNormMLP, BatchNormMLPd): Linear -> BatchNorm1d -> activation per
 /// hidden layer and an output Linear, with one flat parameter vector (the reference's inverse-dynamics
-/// model, algorithm.md §1.7).
+/// model, docs/algorithm.md §1.7).
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
@@ -59,7 +59,7 @@ void batch_norm_backward_rows(Matrix<S>& d, const Matrix<S>& x_hat, const Vector
 ///
 /// where BN_l normalises each feature with the mean and biased variance of the current batch and
 /// applies a learnable affine map (gamma, beta), as nn.BatchNorm1d in training mode. The reference
-/// never switches I_l to eval mode (spec §1.7, B11), so there are no running statistics and `predict`
+/// never switches I_l to eval mode (docs/algorithm.md §1.7, B11), so there are no running statistics and `predict`
 /// also uses the statistics of its own input; it only leaves the training cache alone. With a batch
 /// of one every normalised value is 0 (y depends on beta only, dL/dx = 0).
 ///

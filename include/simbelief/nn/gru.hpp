@@ -40,7 +40,7 @@ enum class GRUInit {
 /// whose column t*B + b is step t of sequence b. `forward_sequence` returns h_0 = 0, h_1, ..., h_T
 /// (hidden x (T+1)*B, h_t as the cell produced it). A reset mask m (T x B, or empty for none)
 /// multiplies the state *before* step t consumes x_t: h_{t+1} = cell(x_t, m(t, b) h_t); a 0 is
-/// the reference's reset-before-encode (algorithm.md §1.1, B4). `backward_sequence` runs full BPTT
+/// the reference's reset-before-encode (docs/algorithm.md §1.1, B4). `backward_sequence` runs full BPTT
 /// through the cell and the mask.
 ///
 /// `step(x, state)` is the acting mode: it runs the very same kernel on buffers of the same shape

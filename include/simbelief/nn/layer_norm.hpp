@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief BasicLayerNorm<S> (LayerNorm, LayerNormd): per-sample normalisation over the features with a
-/// learnable affine map, as nn.LayerNorm(n) in the reference's transition model (algorithm.md §1.5).
+/// learnable affine map, as nn.LayerNorm(n) in the reference's transition model (docs/algorithm.md §1.5).
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>

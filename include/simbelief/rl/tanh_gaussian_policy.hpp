@@ -9,7 +9,7 @@
 namespace simbelief {
 
 /// pi(a|x) = tanh(N(mean(x), diag sigma(x)^2)), with [mean; log_std] = Net(x) (2A outputs) and
-/// log_std clamped to [-20, 2] (spec §1.9). For the reference's init use an MLP with
+/// log_std clamped to [-20, 2] (docs/algorithm.md §1.9). For the reference's init use an MLP with
 /// `init = InitScheme::rlkit, last_layer_init = 1e-3`.
 /// @tparam Net models Module (e.g. MLP); its input is the observation, its output 2 * action_dim
 template <Module Net>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The Bullet Panda backends and the three tasks on them (environments.md §3, §5, §6, §7; issue: Panda
+// The Bullet Panda backends and the three tasks on them (docs/environments.md §3, §5, §6, §7; issue: Panda
 // task suites on Bullet): the arm against our FK, joint tracking under the motors, scripted policies
 // (Reach 50/50, Push >= 14/20, Pick-And-Place >= 18/20), determinism and copies, observation layouts,
 // reward and success, configuration errors.
@@ -55,7 +55,7 @@ TEST_CASE("Bullet Panda: the btMultiBody arm has our FK's frames (neutral grasp 
            (finger_base - fingers(1) * f.hand_rotation.col(1)))
               .norm() < 1e-12);
     CHECK(w.arm().getNumLinks() == bd::num_links);
-    for (int i = 0; i < bd::num_links; ++i) CHECK(w.arm().getLinkCollider(i) != nullptr);  // the spec's gotcha
+    for (int i = 0; i < bd::num_links; ++i) CHECK(w.arm().getLinkCollider(i) != nullptr);  // the collider pitfall (docs/environments.md §3)
   }
 }
 
@@ -121,7 +121,7 @@ TEST_CASE("Bullet Panda: scripted Reach succeeds on 50 of 50 tasks") {
 TEST_CASE("Bullet Panda: scripted Push succeeds on at least 14 of 20 tasks, with and without the z remap") {
   // The pusher is written for the plain z action (it lifts its hand over the cube). Under the reference
   // wrapper's z remap (always down, the default) it cannot lift, the pads slide on the table, and it
-  // pushes from table height instead; the prototype measured 8/20 there (environments.md §3).
+  // pushes from table height instead; the prototype measured 8/20 there (docs/environments.md §3).
   for (const bool z_remap : {false, true}) {
     const char* label = z_remap ? "Bullet scripted Push (z remap on)" : "Bullet scripted Push (z remap off)";
     const auto s = scripted_successes<sb::BulletPandaPushTasks>({.env = {.z_remap = z_remap}}, 20, PushPolicy{}, label);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// CheetahVelSparse and CheetahVelSparseTasks (environments.md §2, §6; algorithm.md §6.3, §9 item 11),
+// CheetahVelSparse and CheetahVelSparseTasks (docs/environments.md §2, §6; docs/algorithm.md §6.3, §9 item 11),
 // MujocoSim loading and copying.
 #include <doctest/doctest.h>
 #include <simbelief/adapters/mujoco/cheetah_vel_sparse.hpp>
@@ -53,7 +53,7 @@ std::filesystem::path write_temp(const std::string& name, const std::string& tex
 }
 }  // namespace
 
-TEST_CASE("CheetahVelSparse: the embedded half-cheetah reproduces the golden model numbers (environments.md §2)") {
+TEST_CASE("CheetahVelSparse: the embedded half-cheetah reproduces the golden model numbers (docs/environments.md §2)") {
   const sb::CheetahVelSparse env;
   const mjModel* m = env.sim().model();
   CHECK(m->nq == 9);
@@ -93,7 +93,7 @@ TEST_CASE("CheetahVelSparse: the embedded half-cheetah reproduces the golden mod
   CHECK(d->subtree_com[5] == doctest::Approx(0.551).epsilon(1e-3));
 }
 
-TEST_CASE("CheetahVelSparse: reward unit cases (algorithm.md §9 item 11)") {
+TEST_CASE("CheetahVelSparse: reward unit cases (docs/algorithm.md §9 item 11)") {
   sb::CheetahVelSparse env;
   sb::Rng rng(1);
   env.set_task(1.0);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// The MuJoCo Panda backends and the three tasks on them (environments.md §4, §5, §6, §7; issue: Panda
+// The MuJoCo Panda backends and the three tasks on them (docs/environments.md §4, §5, §6, §7; issue: Panda
 // task suites): the generated MJCF against our FK, joint tracking under the servos with gravity
 // compensation, scripted policies (Reach 50/50, Push >= 14/20, Pick-And-Place >= 18/20), determinism
 // and copies, observation layouts, reward and success, configuration errors.

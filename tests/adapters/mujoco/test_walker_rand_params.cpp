@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-// WalkerRandParams and WalkerRandParamsTasks (environments.md §2, §6, §9; algorithm.md §6.4).
+// WalkerRandParams and WalkerRandParamsTasks (docs/environments.md §2, §6, §9; docs/algorithm.md §6.4).
 #include <doctest/doctest.h>
 #include <simbelief/adapters/mujoco/walker_rand_params.hpp>
 #include <simbelief/env/bamdp_wrapper.hpp>
@@ -42,7 +42,7 @@ bool bit_identical(const std::vector<double>& a, const std::vector<double>& b) {
 }
 }  // namespace
 
-TEST_CASE("WalkerRandParams: the embedded walker2d reproduces the golden model numbers (environments.md §2)") {
+TEST_CASE("WalkerRandParams: the embedded walker2d reproduces the golden model numbers (docs/environments.md §2)") {
   const sb::WalkerRandParams env;
   const mjModel* m = env.sim().model();
   CHECK(m->nq == 9);

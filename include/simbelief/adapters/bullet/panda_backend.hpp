@@ -2,13 +2,13 @@
 /// @file
 /// @brief The Bullet Panda backends: BulletPandaBackend (arm and table, for Reach) and
 /// BulletPandaObjectBackend (plus the 4 cm cube, for Push and Pick-And-Place), a btMultiBody arm built
-/// from arm_table.hpp under pybullet-style position motors (environments.md §3, §5, §7, §8).
+/// from arm_table.hpp under pybullet-style position motors (docs/environments.md §3, §5, §7, §8).
 ///
 /// Needs the `simbelief::bullet` CMake target (-DSIMBELIEF_WITH_BULLET=ON; Debian `libbullet-dev`,
 /// pkg-config `bullet-float64`, i.e. Bullet 3.24 in double precision as pybullet builds it). Not part of
 /// <simbelief/simbelief.hpp>, which stays dependency-free.
 ///
-/// The scene (environments.md §3, the Bullet prototype, and §5, panda-gym v3):
+/// The scene (docs/environments.md §3, the Bullet prototype, and §5, panda-gym v3):
 /// - `btMultiBodyDynamicsWorld` with `btMultiBodyConstraintSolver`, gravity -9.81, one environment step =
 ///   `substeps` (20) calls of `stepSimulation(substep_dt = 1/500 s, 0)`, `solver_iterations` (50) solver
 ///   iterations.
@@ -17,7 +17,7 @@
 ///   centre of mass at its joint frame, inertia of a solid cylinder), a fixed hand link (0.107 along
 ///   joint 7's z, yawed by -pi/4; mass 0.73) and two prismatic fingers (0.0584 along the hand z, axes +y
 ///   and -y, [0, 0.04] each, 0.015 kg).
-/// - Colliders: **every link has one** (the spec's gotcha: a motor or limit on a link without a
+/// - Colliders: **every link has one** (the collider pitfall of docs/environments.md §3: a motor or limit on a link without a
 ///   collider gets island id -1 and is silently never solved). Arm links: a sphere at the joint frame;
 ///   hand: a box; fingers: the 2 x 1.6 x 5.35 cm pads, inner face on the finger frame's y = 0 plane (so
 ///   the gap equals the opening), friction 1.0 and spinning friction 0.001. Links of the arm never
@@ -75,7 +75,7 @@
 
 namespace simbelief::panda {
 
-/// Configuration of the Bullet Panda backends. Defaults are the Bullet prototype's (environments.md §3):
+/// Configuration of the Bullet Panda backends. Defaults are the Bullet prototype's (docs/environments.md §3):
 /// panda-gym's step, pybullet's motor gains and its believed 50 solver iterations. The arm's and the
 /// cube's physical facts (frames, limits, masses, forces, frictions, sizes) are those of arm_table.hpp.
 struct BulletBackendConfig {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief CheetahVelSparse (Cheetah-Vel-Sparse, environments.md §6, algorithm.md §6.3) and its fixed
+/// @brief CheetahVelSparse (Cheetah-Vel-Sparse, docs/environments.md §6, docs/algorithm.md §6.3) and its fixed
 /// task set CheetahVelSparseTasks (§5.1, §6.6), on MuJoCo with the project's half-cheetah MJCF.
 ///
 /// The task is a target forward velocity v*. One step applies the action as `ctrl` for `frame_skip`
@@ -242,7 +242,7 @@ class CheetahVelSparseTasks {
   const Config& config() const { return config_; }
 
   /// The same task set (draws, split, env config) with v* in [low, high) instead, for
-  /// out-of-distribution evaluation (spec §6.6). Throws ConfigError unless low <= high, both finite.
+  /// out-of-distribution evaluation (docs/algorithm.md §6.6). Throws ConfigError unless low <= high, both finite.
   CheetahVelSparseTasks with_velocity_range(double low, double high) const {
     CheetahVelSparseTasks copy = *this;
     copy.config_.velocity_low = low;

@@ -4,7 +4,7 @@
 ///
 /// Authored for simbelief in local coordinates from the physical facts of the planar cheetah and
 /// walker (segment lengths and radii, joint ranges, gains), so that the compiled models reproduce the
-/// golden numbers of environments.md §2 (nq, nv, nu, timestep, body masses and total mass, inertias,
+/// golden numbers of docs/environments.md §2 (nq, nv, nu, timestep, body masses and total mass, inertias,
 /// gears, damping, stiffness, armature, frictions); `tests/adapters/mujoco` asserts them. Visual-only
 /// elements (lights, cameras, textures) are left out: they have no effect on the dynamics.
 ///

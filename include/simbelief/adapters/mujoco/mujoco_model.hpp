@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief MujocoSim: an owning, deep-copyable mjModel + mjData pair, loaded from an MJCF string
-/// through MuJoCo's in-memory VFS or from a file (environments.md §2, §7).
+/// through MuJoCo's in-memory VFS or from a file (docs/environments.md §2, §7).
 ///
 /// Needs the `simbelief::mujoco` CMake target (configure with -DSIMBELIEF_WITH_MUJOCO=ON), which links
 /// MuJoCo >= 2.2 and defines SIMBELIEF_WITH_MUJOCO=1.

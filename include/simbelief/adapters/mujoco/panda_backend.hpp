@@ -3,7 +3,7 @@
 /// @brief The MuJoCo Panda backends: MujocoPandaBackend (arm and table, for Reach) and
 /// MujocoPandaObjectBackend (plus the 4 cm cube, for Push and Pick-And-Place): MJCF generated in C++
 /// from arm_table.hpp, loaded through MuJoCo's in-memory VFS, under force-limited position servos with
-/// gravity compensation and the implicit integrator (environments.md §4, §5, §7, §8).
+/// gravity compensation and the implicit integrator (docs/environments.md §4, §5, §7, §8).
 ///
 /// Needs the `simbelief::mujoco` CMake target (-DSIMBELIEF_WITH_MUJOCO=ON; MuJoCo >= 2.2). Not part of
 /// <simbelief/simbelief.hpp>, which stays dependency-free.
@@ -54,7 +54,7 @@
 
 namespace simbelief::panda {
 
-/// Configuration of the MuJoCo Panda backends. Defaults are environments.md §4's best configuration
+/// Configuration of the MuJoCo Panda backends. Defaults are docs/environments.md §4's best configuration
 /// (arm kp 20000, kv 500, implicit integrator, stiff contacts), which measured Reach 50/50, Push 20/20
 /// and Pick-And-Place 20/20 there. The arm's and the cube's physical facts (frames, limits, masses,
 /// forces, sizes) are those of arm_table.hpp.

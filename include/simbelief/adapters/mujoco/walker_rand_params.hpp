@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief WalkerRandParams (Walker-Rand-Params, environments.md §2, §6, §9; algorithm.md §6.4) and its
+/// @brief WalkerRandParams (Walker-Rand-Params, docs/environments.md §2, §6, §9; docs/algorithm.md §6.4) and its
 /// fixed task set WalkerRandParamsTasks, on MuJoCo with the project's walker2d MJCF.
 ///
 /// Reconstructed: the reference's walker is not runnable. The task is the walker's physics, a vector
@@ -11,7 +11,7 @@
 /// reference's mujoco-py `setattr` does not), so derived constants keep their compiled values.
 ///
 /// Reward: the paper's sparse target-velocity reward (Appendix E), the same formula as MetaCURE's
-/// public `walker_rand_params_wrapper.py` (environments.md §9): with v = (x_after - x_before) / dt,
+/// public `walker_rand_params_wrapper.py` (docs/environments.md §9): with v = (x_after - x_before) / dt,
 /// dt = 4 * 0.004 s, r = (0.8 - |v - 1.5|) * [|v - 1.5| <= 0.5] - 1e-3 * |a|^2 (inclusive band, no
 /// alive bonus). H = 200. No success criterion (`success` is always false).
 ///

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief panda-gym v3's action law (environments.md §5): end-effector displacement -> IK joint targets,
-/// finger width change -> finger targets; and the reference's PandaPush z remap (algorithm.md §6.1).
+/// @brief panda-gym v3's action law (docs/environments.md §5): end-effector displacement -> IK joint targets,
+/// finger width change -> finger targets; and the reference's PandaPush z remap (docs/algorithm.md §6.1).
 #pragma once
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>

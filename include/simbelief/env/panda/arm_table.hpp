@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief The Franka Panda arm and the panda-gym scene as constexpr data: the one source of truth for
-/// the kinematics in this folder and for every physics backend (environments.md §3, §5, §7).
+/// the kinematics in this folder and for every physics backend (docs/environments.md §3, §5, §7).
 ///
 /// Built by this project from public Franka kinematic facts (the published joint frames, limits and
 /// identified link masses) and panda-gym v3's documented scene; nothing is copied from a URDF, mesh or
@@ -77,7 +77,7 @@ inline constexpr std::array<double, arm_dof> neutral_joints{0.0, 0.41, 0.0, -1.8
 /// Force limits of the nine controlled joints in panda-gym's order (7 arm joints, 2 fingers).
 inline constexpr std::array<double, 9> max_forces{87.0, 87.0, 87.0, 87.0, 12.0, 120.0, 120.0, 170.0, 170.0};
 
-// ---- The panda-gym scene (environments.md §5), for physics backends ----
+// ---- The panda-gym scene (docs/environments.md §5), for physics backends ----
 
 /// Physics substep (s) and substeps per environment step: 20 x 1/500 s = 0.04 s (25 Hz).
 inline constexpr double substep_dt = 1.0 / 500.0;

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief KinematicPandaBackend: a dependency-free Panda "simulator" that tracks joint targets with
-/// panda-gym's contact-free motor law (environments.md §4, last paragraph). Reach only: it has no cube.
+/// panda-gym's contact-free motor law (docs/environments.md §4, last paragraph). Reach only: it has no cube.
 #pragma once
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief KinematicPandaReach and KinematicPandaReachTasks: Panda-Reach on the dependency-free
-/// kinematic backend (environments.md §4, last paragraph), always built, for CI and the quick start.
+/// kinematic backend (docs/environments.md §4, last paragraph), always built, for CI and the quick start.
 ///
 /// Each step closes 87.8 % of the IK joint error (panda-gym's motor law without contacts or force
 /// limits), so it is a stand-in for Reach only; Push and Pick-And-Place need a physics backend.

@@ -112,7 +112,7 @@ inline Eigen::Vector3d orientation_error(const Eigen::Matrix3d& r, const Eigen::
   return 0.5 * (r.col(0).cross(target.col(0)) + r.col(1).cross(target.col(1)) + r.col(2).cross(target.col(2)));
 }
 
-/// Configuration of the damped-least-squares IK (environments.md §3).
+/// Configuration of the damped-least-squares IK (docs/environments.md §3).
 struct IkConfig {
   double damping = 0.05;                ///< lambda in dq = J^T (J J^T + lambda^2 I)^-1 e
   Index max_iterations = 20;            ///< iterations at most (4-5 on average for panda-gym steps)

@@ -22,7 +22,7 @@
 
 namespace simbelief {
 
-/// One Panda task (panda-gym v3 as the SimBelief reference wraps it; environments.md §5, §6).
+/// One Panda task (panda-gym v3 as the SimBelief reference wraps it; docs/environments.md §5, §6).
 ///
 /// - `reset(rng)` applies the pending task, teleports the arm to panda-gym's neutral pose with the
 ///   fingers closed and (tasks with a cube) places the cube at the task's start with identity

@@ -2,7 +2,7 @@
 /// @file
 /// @brief Scripted Push and Pick-And-Place policies: stateless feedback laws on the observation (grasp
 /// point, finger width, cube position, goal), engine-independent. They are the physics regressions of
-/// the object backends (environments.md §3, §7: scripted Push and Pick-And-Place success) and the
+/// the object backends (docs/environments.md §3, §7: scripted Push and Pick-And-Place success) and the
 /// "scripted" baselines of the examples. (The Reach one is `scripted_reach_action` in
 /// task_definitions.hpp.)
 #pragma once

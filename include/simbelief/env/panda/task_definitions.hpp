@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief The three Panda task definitions as the reference implements them (environments.md §6,
-/// algorithm.md §6.5): Reach, Push and Pick-And-Place. Task types, configurations, seeded sampling,
+/// @brief The three Panda task definitions as the reference implements them (docs/environments.md §6,
+/// docs/algorithm.md §6.5): Reach, Push and Pick-And-Place. Task types, configurations, seeded sampling,
 /// observation sizes, the sparse reward and the success test; engine-independent.
 #pragma once
 #include <simbelief/core/error.hpp>
