@@ -9,6 +9,7 @@ endfunction()
 
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
+simbelief_add_example(custom_components)  # a Module, environment and task family of the user's own
 simbelief_add_example(panda_reach)  # --backend kinematic always; bullet / mujoco with their options ON
 
 # MuJoCo task suites (-DSIMBELIEF_WITH_MUJOCO=ON).

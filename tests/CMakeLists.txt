@@ -87,6 +87,10 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME resume_after_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh
            $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(resume_after_kill PROPERTIES LABELS learning TIMEOUT 600)
+  # A MetaTrainer over a Module, environment and task family written in the example: trained eval
+  # success must beat the untrained policy's, both measured in the run.
+  add_test(NAME custom_components COMMAND $<TARGET_FILE:custom_components> --check)
+  set_tests_properties(custom_components PROPERTIES LABELS learning TIMEOUT 600)
   # JSON configs (replay, overrides, rejected keys and values) and evaluation-only runs.
   add_test(NAME config_and_eval_only COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/config_and_eval_only.sh
            $<TARGET_FILE:point_robot_sparse>)

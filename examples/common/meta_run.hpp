@@ -127,7 +127,7 @@ inline fs::path resolve_checkpoint(const std::string& path) {
 [[noreturn]] inline void fail(const std::string& program, const std::string& message, const std::string& env_usage = "") {
   std::cerr << program << ": " << message << "\n"
             << "usage: " << program
-            << " [--preset NAME] [--seed S] [--iterations N] [--eval-every K] [--threads 1|2]\n"
+            << " [--preset NAME] [--seed S] [--iterations N] [--eval-every K] [--threads N]\n"
                "       [--out DIR] [--overwrite] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
                "       [--config FILE] [--dump-config] [--dump-beliefs] [--checkpoint-every K] [--resume DIR]\n"
                "       [--eval-only CHECKPOINT|RUN_DIR [--episodes K]] [--checkpoint-digest DIR] [--export-policy FILE]\n"
@@ -192,7 +192,7 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
     else if (flag == "--eval-every") c.eval_every = parse_long(program, flag, v, 1);
     else if (flag == "--threads") {
       c.threads = parse_long(program, flag, v, 1);
-      if (*c.threads > 2) fail(program, "invalid --threads " + v + " (1 or 2)");
+      if (*c.threads > 256) fail(program, "invalid --threads " + v + " (1 to 256; results are the same for every count)");
     } else if (flag == "--out") c.out = v;
     else if (flag == "--ablation") {
       bool ok = false;
@@ -363,12 +363,16 @@ class BeliefDump {
     }
   }
 
-  template <class S>
+  template <class Step>
   void add(long iteration, const std::string& split, sb::Index task_id, const std::vector<double>& params,
-           const sb::EvaluationStep<S>& s) {
+           const Step& s) {
     const auto& obs = *s.observation;
     const auto& act = *s.action;
-    const sb::Index k = s.mu_r->rows();
+    const auto& b = *s.belief;
+    const sb::Index k = b.mu_r.rows();
+    // x = [o; mixture mean; mixture log-variance]: the mixture is the agent input's last 2K rows.
+    const auto mu_mix = s.agent_input->middleRows(s.agent_input->rows() - 2 * k, k);
+    const auto logvar_mix = s.agent_input->bottomRows(k);
     if (header_.empty()) {
       std::string h = "iteration,split,task_id";
       for (std::size_t i = 0; i < params.size(); ++i) h += ",task_" + std::to_string(i);
@@ -396,8 +400,10 @@ class BeliefDump {
     for (sb::Index i = 0; i < act.size(); ++i) num(act[i]);
     num(s.result->reward);
     row += s.result->success ? ",1" : ",0";
-    for (const auto* m : {s.mu_r, s.logvar_r, s.mu_l, s.logvar_l, &s.mu_mix, &s.logvar_mix})
+    for (const auto* m : {&b.mu_r, &b.logvar_r, &b.mu_l, &b.logvar_l})
       for (sb::Index i = 0; i < k; ++i) num(double((*m)(i, 0)));
+    for (sb::Index i = 0; i < k; ++i) num(double(mu_mix(i, 0)));
+    for (sb::Index i = 0; i < k; ++i) num(double(logvar_mix(i, 0)));
     rows_ += row + "\n";
   }
   bool empty() const { return rows_.empty(); }
@@ -602,9 +608,9 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     num("q_mean", sac.q_mean);
     num("log_prob_mean", sac.log_prob_mean);
     num("critic_grad_norm", sac.critic_grad_norm);
-    num("critic_grad_norm_max", st.critic_grad_norm_max);
+    num("critic_grad_norm_max", st.sac_max.critic_grad_norm);
     num("policy_grad_norm", sac.policy_grad_norm);
-    num("policy_grad_norm_max", st.policy_grad_norm_max);
+    num("policy_grad_norm_max", st.sac_max.policy_grad_norm);
     num("transition_loss", lat.transition);
     num("reward_loss", lat.reward);
     num("inverse_loss", lat.inverse);
@@ -613,9 +619,9 @@ int train(const Ex& ex, typename Ex::Trainer& trainer, const Effective<Ex>& e, c
     num("latent_kl", lat.kl);
     num("offset_loss", lat.offset);
     num("latent_grad_norm", lat.latent_grad_norm);
-    num("latent_grad_norm_max", st.latent_grad_norm_max);
+    num("latent_grad_norm_max", st.latent_max.latent_grad_norm);
     num("state_encoder_grad_norm", lat.state_encoder_grad_norm);
-    num("state_encoder_grad_norm_max", st.state_encoder_grad_norm_max);
+    num("state_encoder_grad_norm_max", st.latent_max.state_encoder_grad_norm);
     num("elbo_reconstruction", st.elbo_mean.reconstruction);
     num("elbo_kl", st.elbo_mean.kl);
     num("elbo", st.elbo_mean.total);

@@ -5,12 +5,15 @@
 
 #include <simbelief/version.hpp>
 
+#include <simbelief/core/batch.hpp>
 #include <simbelief/core/checkpoint.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/core/execution_context.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/serialization.hpp>
+#include <simbelief/core/step_result.hpp>
 #include <simbelief/core/types.hpp>
 
 #include <simbelief/nn/activation.hpp>
@@ -40,10 +43,12 @@
 #include <simbelief/belief/bisimulation.hpp>
 #include <simbelief/belief/context_encoder.hpp>
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
+#include <simbelief/belief/reward_decoder.hpp>
 #include <simbelief/belief/vae.hpp>
 
 #include <simbelief/model/latent_dynamics.hpp>
 
+#include <simbelief/training/iteration_stats.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include <simbelief/export/policy_export.hpp>
@@ -55,3 +60,5 @@
 #include <simbelief/env/panda/scripted_policies.hpp>
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/env/task_split.hpp>
+
+#include <simbelief/presets/presets.hpp>

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
 
 namespace sb = simbelief;
 using Trainer = sb::MetaTrainer<sb::PointRobotTasks>;
@@ -45,6 +46,113 @@ sb::PointRobotTasks small_tasks(sb::Rng& rng) { return sb::PointRobotTasks({.num
 }  // namespace trainer_test
 using namespace trainer_test;
 
+namespace contract_test {
+// Types that miss one piece of a contract each: the concepts must reject them, and so must the
+// template heads they constrain.
+struct NoScalar {};
+struct LearnerWithoutSequenceStep {  // every BeliefLearner call but sequence_update
+  using Scalar = float;
+  struct Config {};
+  using ActingState = sb::BisimBeliefLearner<>::ActingState;
+  using UpdateStats = sb::LatentStats;
+  using SequenceStats = sb::ElboStats;
+  LearnerWithoutSequenceStep(sb::Dims, Config, sb::Rng&) {}
+  sb::Index agent_input_dim() const { return 1; }
+  sb::Index stored_dim() const { return 1; }
+  void begin_meta_episode(ActingState&) {}
+  void observe(sb::ConstMatrixRef<float>, sb::ConstMatrixRef<float>, sb::ConstMatrixRef<float>, bool, ActingState&) {}
+  void agent_input(sb::ConstMatrixRef<float>, const ActingState&, sb::Matrix<float>&) {}
+  void store_row(sb::ConstMatrixRef<float>, const ActingState&, sb::Matrix<float>&) {}
+  void prepare_agent_batch(const sb::Batch<float>&, sb::Batch<float>&) {}
+  template <class C>
+  sb::LatentStats update(const sb::Batch<float>&, sb::Index, sb::Index, sb::Rng&, C&) { return {}; }
+  void rebuild_actor_input(const sb::Batch<float>&, sb::Matrix<float>&) {}
+};
+struct StatsWithoutMaxima {
+  bool finite = true;
+};
+using SacAgent = sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>;
+template <class L>
+concept TrainerAccepts = requires { typename sb::MetaTrainer<sb::PointRobotTasks, L>; };
+template <class A>
+concept TrainerAcceptsAgent = requires { typename sb::MetaTrainer<sb::PointRobotTasks, sb::BisimBeliefLearner<>, A>; };
+}  // namespace contract_test
+
+TEST_CASE("concepts of the upper layers: the library's types model them, incomplete ones do not") {
+  using namespace contract_test;
+  using Default = sb::BisimBeliefLearner<>;
+  static_assert(sb::BeliefLearner<Default>);
+  static_assert(sb::BeliefLearner<sb::BisimBeliefLearner<sb::GRUd, sb::LatentDynamics<sb::MLPd, sb::MLPd, sb::BatchNormMLPd>,
+                                                         sb::GaussianMixtureBeliefd>>);
+  static_assert(!sb::BeliefLearner<NoScalar>);
+  static_assert(!sb::BeliefLearner<LearnerWithoutSequenceStep>);
+  static_assert(!sb::BeliefLearner<SacAgent>);
+  static_assert(sb::LatentDynamicsModel<sb::LatentDynamics<sb::MLP, sb::MLP, sb::BatchNormMLP>>);
+  static_assert(!sb::LatentDynamicsModel<sb::MLP>);
+  static_assert(sb::MixtureBelief<sb::GaussianMixtureBelief>);
+  static_assert(!sb::MixtureBelief<sb::MLP>);
+  static_assert(sb::SequenceRewardDecoder<sb::RewardDecoder>);
+  static_assert(!sb::SequenceRewardDecoder<sb::MLP, sb::RewardDecoding>);
+  static_assert(sb::UpdateStatistics<sb::LatentStats> && sb::UpdateStatistics<sb::ElboStats> &&
+                sb::UpdateStatistics<sb::SACStats>);
+  static_assert(!sb::UpdateStatistics<StatsWithoutMaxima>);
+  static_assert(sb::MetaTrainerAgent<SacAgent>);
+  static_assert(!sb::MetaTrainerAgent<Default>);
+  static_assert(sb::CriticStep<sb::detail::CriticStepArchetype<float>, float>);
+  static_assert(!sb::CriticStep<sb::detail::CriticStepArchetype<float>, double>);
+  // The template heads refuse what the concepts refuse.
+  static_assert(TrainerAccepts<Default>);
+  static_assert(!TrainerAccepts<LearnerWithoutSequenceStep>);
+  static_assert(!TrainerAccepts<sb::MLP>);
+  static_assert(TrainerAcceptsAgent<SacAgent>);
+  static_assert(!TrainerAcceptsAgent<sb::MLP>);
+  // A double learner with a float agent: the scalars must agree.
+  using DoubleLearner = sb::BisimBeliefLearner<sb::GRUd, sb::LatentDynamics<sb::MLPd, sb::MLPd, sb::BatchNormMLPd>,
+                                               sb::GaussianMixtureBeliefd>;
+  static_assert(!TrainerAccepts<DoubleLearner>);
+
+  // keep_maxima keeps a NaN wherever it appears and otherwise takes the larger value per field.
+  sb::LatentStats max, x;
+  max.bisim = 2.0, max.kl = 1.0;
+  x.bisim = 1.0, x.kl = std::nan("");
+  sb::keep_maxima(max, x);
+  CHECK(max.bisim == 2.0);
+  CHECK(std::isnan(max.kl));
+  x.kl = 5.0;
+  sb::keep_maxima(max, x);
+  CHECK(std::isnan(max.kl));
+  // accumulate_stats sums weighted fields and ands the finite flags.
+  sb::ElboStats sum, e{.reconstruction = 2.0, .kl = 4.0, .total = 6.0, .finite = false};
+  sb::accumulate_stats(sum, e, 0.25);
+  CHECK(sum.reconstruction == 0.5);
+  CHECK(sum.kl == 1.0);
+  CHECK(sum.total == 1.5);
+  CHECK_FALSE(sum.finite);
+}
+
+TEST_CASE("MetaTrainer: the iteration's maxima are the largest per-update values") {
+  sb::Rng rng(3);
+  auto config = tiny_config();
+  config.iterations = 1;
+  config.rl_updates_per_iteration = 1;
+  Trainer one_update(small_tasks(rng), config, rng);
+  one_update.step(rng);
+  const auto& st = one_update.last_stats();
+  // With one update the maxima, the means and the last update are the same numbers.
+  CHECK(st.sac_max.critic_grad_norm == st.sac.critic_grad_norm);
+  CHECK(st.latent_max.latent_grad_norm == st.latent.latent_grad_norm);
+  CHECK(st.latent_mean.latent_grad_norm == doctest::Approx(st.latent.latent_grad_norm));
+  sb::Rng rng2(3);
+  config.rl_updates_per_iteration = 4;
+  Trainer four(small_tasks(rng2), config, rng2);
+  four.step(rng2);
+  const auto& s4 = four.last_stats();
+  CHECK(s4.sac_max.critic_grad_norm >= s4.sac.critic_grad_norm);
+  CHECK(s4.sac_max.critic_grad_norm >= s4.sac_mean.critic_grad_norm);
+  CHECK(s4.latent_max.state_encoder_grad_norm >= s4.latent_mean.state_encoder_grad_norm);
+  CHECK(s4.latent_max.state_encoder_grad_norm > 0);
+}
+
 TEST_CASE("MetaTrainer: iteration bookkeeping and invalid configuration") {
   sb::Rng rng(1);
   Trainer trainer(small_tasks(rng), tiny_config(), rng);
@@ -76,8 +184,11 @@ TEST_CASE("MetaTrainer: iteration bookkeeping and invalid configuration") {
                          doctest::Contains("MetaTrainer::Config: products bfloat16 needs a build"), sb::ConfigError);
   }
   bad = tiny_config();
-  bad.threads = 3;
-  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: threads must be 1 or 2, got 3",
+  bad.threads = 0;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: threads must be in [1, 256], got 0",
+                       sb::ConfigError);
+  bad.threads = 257;
+  CHECK_THROWS_WITH_AS(Trainer(small_tasks(rng), bad, rng), "MetaTrainer::Config: threads must be in [1, 256], got 257",
                        sb::ConfigError);
 }
 
@@ -125,7 +236,7 @@ TEST_CASE("MetaTrainer: the late SAC learning-rate decay follows its hand-checke
   CHECK(policy_after(0.0, 0.5) != constant);
 }
 
-TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads") {
+TEST_CASE("MetaTrainer: same seed gives identical results, with 1, 2, 3 or 4 threads") {
   auto run = [](sb::Index threads) {
     sb::Rng rng(77);
     auto c = tiny_config();
@@ -141,13 +252,17 @@ TEST_CASE("MetaTrainer: same seed gives identical results, with 1 or 2 threads")
     params.insert(params.end(), enc.data(), enc.data() + enc.size());
     return std::make_pair(r.return_mean, params);
   };
-  const auto a = run(1), b = run(1), c = run(2);
+  const auto a = run(1), b = run(1), c = run(2), d = run(3), e = run(4);
   CHECK(a.first == b.first);
   CHECK(a.second == b.second);
-  CHECK(a.second == c.second);  // the VAE thread changes nothing but the wall time
+  CHECK(a.second == c.second);  // the VAE worker changes nothing but the wall time
+  CHECK(a.first == c.first);
+  CHECK(a.second == d.second);  // more threads than cores: the same bits
+  CHECK(a.second == e.second);
+  CHECK(a.first == e.first);
 }
 
-TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 threads (second-core lane), "
+TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1, 2, 3 or 4 threads (second-core lane), "
           "with or without the next batch drawn beside the actor step") {
   auto run = [](sb::Index threads, bool draw_next, sb::ProductPrecision products = sb::ProductPrecision::float32) {
     sb::Rng rng(31);
@@ -178,6 +293,8 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 thr
   CHECK(one == two);
   CHECK(run(1, true) == one);
   CHECK(run(2, true) == one);
+  CHECK(run(3, true) == one);
+  CHECK(run(4, false) == one);
   if constexpr (sb::detail::bf16_products_available) {
     // bfloat16 products: applied (other bits), and the lane takes the precision with each job, so
     // the thread count still changes nothing.
@@ -185,7 +302,7 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1 or 2 thr
     CHECK(bf1 == bf2);
     CHECK(bf1 != one);
     CHECK(std::all_of(bf1.begin(), bf1.end(), [](float v) { return std::isfinite(v); }));
-    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);  // the scope ended
+    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);  // the context's run ended
   }
 }
 
@@ -317,19 +434,20 @@ TEST_CASE("MetaTrainer: evaluate with an episode count and a per-step observer")
   // The plain overload and the observer overload with N episodes make the same draws and results.
   sb::Rng a(5), b(5), c(5);
   const auto plain = trainer.evaluate(tasks, a);
-  std::vector<sb::EvaluationStep<float>> steps;
+  std::vector<Trainer::Step> steps;
   std::vector<Eigen::VectorXd> observations, next_observations;
   std::vector<Eigen::MatrixXf> mu_r, mu_mix;
   double reward_sum = 0;
-  const auto observed = trainer.evaluate(tasks, b, 2, [&](const sb::EvaluationStep<float>& s) {
+  const auto observed = trainer.evaluate(tasks, b, 2, [&](const Trainer::Step& s) {
     steps.push_back(s);
     observations.push_back(*s.observation);
     next_observations.push_back(*s.next_observation);
-    mu_r.push_back(*s.mu_r);
-    mu_mix.push_back(s.mu_mix);
+    mu_r.push_back(s.belief->mu_r);
+    mu_mix.push_back(s.agent_input->middleRows(d_o, K));  // x = [o; mixture mean; mixture log-variance]
     reward_sum += s.result->reward;
     CHECK(s.action->size() == 2);
-    CHECK(s.logvar_l->rows() == K);
+    CHECK(s.belief->logvar_l.rows() == K);
+    CHECK(s.agent_input->rows() == d_o + 2 * K);
   });
   CHECK(a() == b());
   CHECK(plain.success == observed.success);
@@ -357,4 +475,31 @@ TEST_CASE("MetaTrainer: evaluate with an episode count and a per-step observer")
   CHECK(three.episode_returns[1] == observed.episode_returns[1]);
   sb::Rng d(5);
   CHECK_THROWS_AS(trainer.evaluate(tasks, d, 0, [](const auto&) {}), sb::ConfigError);
+}
+
+TEST_CASE("ExecutionContext: validates its config, binds precision only inside run, runs side jobs beside") {
+  CHECK_THROWS_WITH_AS(sb::ExecutionContext({.threads = 0}), "ExecutionConfig: threads must be in [1, 256], got 0",
+                       sb::ConfigError);
+  for (const sb::Index threads : {1, 2, 3}) {
+    sb::ExecutionContext context({.threads = threads});
+    CHECK(context.threads() == threads);
+    int order = 0, side_at = -1, main_at = -1;
+    context.run_beside([&] { side_at = order++; }, [&] { main_at = order++; });
+    CHECK(order == 2);
+    CHECK(side_at >= 0);
+    CHECK(main_at >= 0);
+    if (threads == 1) CHECK(main_at == 0);  // one thread: main first, then the side job
+    // What either job throws reaches the caller, and the context stays usable.
+    CHECK_THROWS_AS(context.run_beside([] { throw std::runtime_error("side"); }, [] {}), std::runtime_error);
+    CHECK_THROWS_AS(context.run_beside([] {}, [] { throw std::runtime_error("main"); }), std::runtime_error);
+    int ran = 0;
+    context.run_beside([&] { ++ran; }, [&] { ++ran; });
+    CHECK(ran == 2);
+    CHECK(context.run([] { return 7; }) == 7);
+  }
+  if constexpr (sb::detail::bf16_products_available) {
+    sb::ExecutionContext bf16({.threads = 2, .products = sb::ProductPrecision::bfloat16});
+    CHECK(bf16.run([] { return sb::detail::thread_product_precision(); }) == sb::ProductPrecision::bfloat16);
+    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);
+  }
 }

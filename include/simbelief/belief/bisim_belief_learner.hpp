@@ -2,13 +2,16 @@
 /// @file
 /// @brief BisimBeliefLearner: the belief side of SimBelief — the VAE (specific belief b_r), the
 /// latent belief psi_l (b_l) with its latent dynamics, bisimulation and KL losses, and the mixture
-/// the agent conditions on, with the reference's gradient routing (spec §1.2, §2, §3, §3.7).
+/// the agent conditions on, with the reference's gradient routing (docs/algorithm.md §1.2, §2, §3, §3.7).
 #pragma once
 #include <simbelief/belief/bisimulation.hpp>
 #include <simbelief/belief/context_encoder.hpp>
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
+#include <simbelief/belief/learner_types.hpp>
 #include <simbelief/belief/vae.hpp>
+#include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/math.hpp>
 #include <simbelief/detail/lanes.hpp>
 #include <simbelief/detail/product_precision.hpp>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
@@ -18,35 +21,20 @@
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/nn/parameters.hpp>
 #include <simbelief/optim/block_adam.hpp>
-#include <simbelief/rl/replay_buffer.hpp>
 
 #include <cmath>
 #include <vector>
 
 namespace simbelief {
 
-/// What one latent-belief update reports.
-struct LatentStats {
-  double transition = 0, reward = 0, inverse = 0;  ///< parts of L_dyn (paper eq. 4)
-  double dynamics = 0;                             ///< L_dyn
-  double bisim = 0;                                ///< L_bisim (paper eq. 5)
-  double kl = 0;                                   ///< L_KL = mean KL(b_l || b_r) (paper eq. 8)
-  double offset = 0;                               ///< L_off (spec §3.5)
-  double latent_grad_norm = 0, state_encoder_grad_norm = 0;  ///< before clipping
-  bool finite = true;
-};
-
-/// Row layout of the augmented observation stored in the policy buffers (spec §2):
-/// [o (d_o) | mu_r (K) | logvar_r (K) | mu_l (K) | logvar_l (K) | h (H)].
-struct AugmentedLayout {
-  Index obs = 0, latent = 0, hidden = 0;
-  Index mu_r() const { return obs; }
-  Index lv_r() const { return obs + latent; }
-  Index mu_l() const { return obs + 2 * latent; }
-  Index lv_l() const { return obs + 3 * latent; }
-  Index h() const { return obs + 4 * latent; }
-  Index size() const { return obs + 4 * latent + hidden; }
-};
+/// The component types a BisimBeliefLearner is made of, with one scalar throughout.
+template <class EncoderNet, class Dynamics, class Belief, class LatentNet, class RewardDecoderT>
+concept BisimLearnerParts = RecurrentModule<EncoderNet> && LatentDynamicsModel<Dynamics> && MixtureBelief<Belief> &&
+    Module<LatentNet> && SequenceRewardDecoder<RewardDecoderT> &&
+    std::same_as<typename EncoderNet::Scalar, typename Dynamics::Scalar> &&
+    std::same_as<typename Dynamics::Scalar, typename Belief::Scalar> &&
+    std::same_as<typename Belief::Scalar, typename LatentNet::Scalar> &&
+    std::same_as<typename LatentNet::Scalar, typename RewardDecoderT::Scalar>;
 
 /// The SimBelief belief learner.
 ///
@@ -58,26 +46,39 @@ struct AugmentedLayout {
 /// Ablations: `latent_belief = false` (VariBAD-like: no psi_l, no latent losses, the agent sees
 /// b_r only), `inverse_dynamics = false` (no L_I and no inverse term in the bisimulation target).
 /// @code{.bib} @inproceedings{zhang2025simbelief, title={Learning Task Belief Similarity with Latent Dynamics for Meta-Reinforcement Learning}, booktitle={ICLR}, year={2025}} @endcode
+/// Models BeliefLearner: the trainer drives it through begin_meta_episode / observe / agent_input /
+/// store_row when acting, and prepare_agent_batch / update / rebuild_actor_input / sequence_update
+/// when training.
 /// @tparam EncoderNet models RecurrentModule (the context encoder's GRU)
-/// @tparam Dynamics a LatentDynamics<Reward, Transition, Inverse>
-/// @tparam Belief a BasicGaussianMixtureBelief
-template <RecurrentModule EncoderNet = GRU, class Dynamics = LatentDynamics<MLP, MLP, BatchNormMLP>,
-          class Belief = GaussianMixtureBelief>
-  requires std::same_as<typename EncoderNet::Scalar, typename Dynamics::Scalar> &&
-           std::same_as<typename Dynamics::Scalar, typename Belief::Scalar>
+/// @tparam Dynamics models LatentDynamicsModel, e.g. LatentDynamics<Reward, Transition, Inverse>
+/// @tparam Belief models MixtureBelief, e.g. BasicGaussianMixtureBelief
+/// @tparam LatentNet models Module: psi_l, H -> 2K (reference: MLP 64, 64)
+/// @tparam RewardDecoderT models SequenceRewardDecoder: the VAE's p_phi
+template <class EncoderNet = GRU, class Dynamics = LatentDynamics<MLP, MLP, BatchNormMLP>,
+          class Belief = GaussianMixtureBelief, class LatentNet = BasicMLP<typename EncoderNet::Scalar>,
+          class RewardDecoderT = BasicRewardDecoder<typename EncoderNet::Scalar>>
+  requires BisimLearnerParts<EncoderNet, Dynamics, Belief, LatentNet, RewardDecoderT>
 class BisimBeliefLearner {
  public:
   using Scalar = typename EncoderNet::Scalar;
   using S = Scalar;
-  using Vae = VAE<EncoderNet>;
+  using Vae = VAE<EncoderNet, RewardDecoderT>;
   using Encoder = ContextEncoder<EncoderNet>;
   using State = typename Encoder::State;
+  using UpdateStats = LatentStats;
+  using SequenceStats = ElboStats;
+  /// The belief while acting (batch 1), carried across the inner episodes of a meta-episode.
+  struct ActingState {
+    State h;                                    ///< the encoder's hidden state (H x 1)
+    Matrix<S> mu_r, logvar_r, mu_l, logvar_l;   ///< b_r and b_l (K x 1)
+  };
 
   struct Config {
     typename Vae::Config vae{};            ///< context encoder, reward decoder, ELBO weights
     typename Dynamics::Config dynamics{};  ///< g, T_l, R_l, I_l
     typename Belief::Config belief{};      ///< mixture weights and offset mode
-    std::vector<Index> latent_belief_hidden{64, 64};  ///< psi_l trunk (reference 64, 64)
+    std::vector<Index> latent_belief_hidden{64, 64};  ///< psi_l trunk (reference 64, 64); sets latent_network.hidden where LatentNet has one
+    typename LatentNet::Config latent_network{};      ///< psi_l's other settings (LatentNet's own Config)
     double latent_logvar_min = -10;        ///< psi_l log-variance clamp
     double latent_logvar_max = 4;
     AdamConfig vae_optimizer{.lr = 1e-3};  ///< encoder + p_phi (vae_lr: 1e-3 point/panda, 3e-4 cheetah)
@@ -97,7 +98,7 @@ class BisimBeliefLearner {
     bool latent_belief = true;             ///< false: the latent-off ablation
     bool inverse_dynamics = true;          ///< false: the inverse-off ablation
     bool offset_kl_loss = true;            ///< train the offset net by L_off (the reference does)
-    /// With offset mode `none` the offset net reaches nothing (spec §3.5), yet the reference still
+    /// With offset mode `none` the offset net reaches nothing (docs/algorithm.md §3.5), yet the reference still
     /// trains it by L_off. true repeats that work (and so the offset net's weights in checkpoints);
     /// false (default) skips it, which changes no other number and saves about 6% of an RL update.
     bool train_unused_offset = false;
@@ -106,7 +107,7 @@ class BisimBeliefLearner {
   BisimBeliefLearner(Dims dims, Config config, Rng& rng)
       : config_(validated(std::move(config))), dims_(dims), vae_(dims, config_.vae, rng),
         layout_{dims.obs, vae_.encoder().latent_dim(), vae_.encoder().hidden_dim()},
-        latent_(layout_.hidden, 2 * layout_.latent, {.hidden = config_.latent_belief_hidden}, rng),
+        latent_(layout_.hidden, 2 * layout_.latent, latent_network_config(config_), rng),
         dynamics_(dims, layout_.latent, dynamics_config(config_), rng),
         belief_(layout_.latent, layout_.hidden, belief_config(config_), rng),
         vae_optim_(vae_, config_.vae_optimizer),
@@ -123,6 +124,46 @@ class BisimBeliefLearner {
   /// Width of the agent's input x = [o, mu_mix, logvar_mix].
   Index agent_input_dim() const noexcept { return dims_.obs + belief_dim(); }
   const AugmentedLayout& layout() const noexcept { return layout_; }
+  /// Rows of what the policy buffers store per observation (the augmented layout): layout().size().
+  Index stored_dim() const noexcept { return layout_.size(); }
+
+  // ---- acting through ActingState (BeliefLearner) ---------------------------------------------
+  /// The prior of a new meta-episode: h_0 = 0, b_r the encoder's prior, b_l = psi_l(h_0).
+  void begin_meta_episode(ActingState& state) {
+    start_acting(state);
+    latent_belief(state.h, state.mu_l, state.logvar_l);
+  }
+  /// The reference's evaluation prior (B8, docs/algorithm.md §8): as begin_meta_episode, but b_l
+  /// starts at (0, 0) instead of psi_l(h_0).
+  void reference_evaluation_prior(ActingState& state) {
+    start_acting(state);
+    state.mu_l.setZero(layout_.latent, 1);
+    state.logvar_l.setZero(layout_.latent, 1);
+  }
+  /// The belief after (a, o', r): the GRU step (after zeroing h when `reset_first`), then b_r from
+  /// its head and b_l = psi_l(h).
+  void observe(ConstMatrixRef<S> action, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> reward, bool reset_first,
+               ActingState& state) {
+    if (reset_first) state.h.setZero();
+    encoder().step(action, next_obs, reward, state.h);
+    state.mu_r = encoder().step_mean();
+    state.logvar_r = encoder().step_logvar();
+    latent_belief(state.h, state.mu_l, state.logvar_l);
+  }
+  /// x = [o; mixture(b_r, b_l)] for one observation under `state`.
+  void agent_input(ConstMatrixRef<S> obs, const ActingState& state, Matrix<S>& x) {
+    agent_input(obs, state.mu_r, state.logvar_r, state.mu_l, state.logvar_l, state.h, x);
+  }
+  /// The stored row [o | mu_r | logvar_r | mu_l | logvar_l | h] (layout()).
+  void store_row(ConstMatrixRef<S> obs, const ActingState& state, Matrix<S>& row) const {
+    row.resize(layout_.size(), 1);
+    row.block(0, 0, layout_.obs, 1) = obs;
+    row.block(layout_.mu_r(), 0, layout_.latent, 1) = state.mu_r;
+    row.block(layout_.lv_r(), 0, layout_.latent, 1) = state.logvar_r;
+    row.block(layout_.mu_l(), 0, layout_.latent, 1) = state.mu_l;
+    row.block(layout_.lv_l(), 0, layout_.latent, 1) = state.logvar_l;
+    row.block(layout_.h(), 0, layout_.hidden, 1) = state.h;
+  }
 
   // ---- acting -------------------------------------------------------------------------------
   /// b_l = psi_l(h) (no cache); with the latent-off ablation it is (0, 0).
@@ -132,7 +173,7 @@ class BisimBeliefLearner {
       logvar.setZero(layout_.latent, h.cols());
       return;
     }
-    const Matrix<S>& out = latent_.predict(h);
+    const Matrix<S>& out = latent_predict(h);
     mean = out.topRows(layout_.latent);
     logvar = out.bottomRows(layout_.latent).cwiseMax(S(config_.latent_logvar_min)).cwiseMin(S(config_.latent_logvar_max));
   }
@@ -144,7 +185,7 @@ class BisimBeliefLearner {
     assemble(obs, x);
   }
 
-  // ---- RL-side training (spec §3.7) ---------------------------------------------------------
+  // ---- RL-side training (docs/algorithm.md §3.7) ---------------------------------------------------------
   /// Step 1: x and x' for a batch of augmented rows, with the current psi_l evaluated on the stored
   /// h and h' (one cached forward over both, reused by latent_update).
   void build_agent_inputs(const Batch<S>& batch, Matrix<S>& x, Matrix<S>& x_next) {
@@ -160,6 +201,30 @@ class BisimBeliefLearner {
     belief_.combine(batch.obs.middleRows(layout_.mu_r(), layout_.latent), batch.obs.middleRows(layout_.lv_r(), layout_.latent),
                     mu_l_.leftCols(n), lv_l_.leftCols(n), stacked_h_.leftCols(n));
     assemble(batch.obs.topRows(dims_.obs), x);
+  }
+
+  /// Step 1 for the trainer: the agent's batch (x, a, r, x', terminal) from stored rows.
+  void prepare_agent_batch(const Batch<S>& stored, Batch<S>& agent_batch) {
+    build_agent_inputs(stored, agent_batch.obs, agent_batch.next_obs);
+    agent_batch.action = stored.action;
+    agent_batch.reward = stored.reward;
+    agent_batch.terminal = stored.terminal;
+  }
+
+  /// Steps 2-6 for the trainer (docs/algorithm.md §3.7): the critic step and the latent step on the
+  /// rows of the last prepare_agent_batch. With an offset mode the critic step runs first with
+  /// dL_Q/dx, which trains the offset network; otherwise it runs beside L_dyn where the trainer
+  /// allows it (latent_update's `side`). `rng` is the latent step's own stream.
+  template <class Critic>
+    requires CriticStep<Critic, S>
+  LatentStats update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Critic& critic) {
+    if (config_.belief.offset != OffsetMode::none) {  // the offset step needs the critic step's dL/dx first
+      offset_critic_step(critic.run(true));
+      return latent_update(batch, tasks, per_task, rng);
+    }
+    if (critic.may_run_beside()) return latent_update(batch, tasks, per_task, rng, [&] { critic.run(false); });
+    critic.run(false);
+    return latent_update(batch, tasks, per_task, rng);
   }
 
   /// Offset modes: routes dL_Q/dx (from the critic step) into the offset network and steps it
@@ -178,31 +243,7 @@ class BisimBeliefLearner {
   /// followed there by the bisimulation targets, beside the random draws and L_dyn; without one it
   /// runs after the draws and g(o), g(o') (the order cannot change a bit).
   template <class Side>
-  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side) {
-    LatentStats stats;
-    if (config_.offset_kl_loss && (config_.belief.offset != OffsetMode::none || config_.train_unused_offset)) {
-      belief_.zero_grad();
-      stats.offset = belief_.offset_loss_and_gradients(stacked_h_.leftCols(batch.size()),
-                                                       batch.obs.middleRows(layout_.mu_r(), layout_.latent),
-                                                       batch.obs.middleRows(layout_.lv_r(), layout_.latent));
-      offset_optim_.step(belief_);
-    }
-    if (!config_.latent_belief) {
-      side();
-      return stats;
-    }
-    latent_gradients(batch, tasks, per_task, rng, stats, side);
-    stats.latent_grad_norm = double(latent_.gradients().norm());
-    if (config_.latent_belief_clip_norm > 0) clip_by_global_norm(latent_.gradients(), S(config_.latent_belief_clip_norm));
-    latent_optim_.step(latent_.parameters(), latent_.gradients());
-    stats.state_encoder_grad_norm = state_encoder_optim_.step(dynamics_, config_.state_encoder_clip_norm);
-    decoder_optim_.step(dynamics_);
-    if (config_.inverse_dynamics) inverse_optim_.step(dynamics_);
-    stats.finite = std::isfinite(stats.dynamics) && std::isfinite(stats.bisim) && std::isfinite(stats.kl) &&
-                   std::isfinite(stats.latent_grad_norm) && std::isfinite(stats.state_encoder_grad_norm) &&
-                   std::isfinite(stats.offset);
-    return stats;
-  }
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side);
   LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng) {
     return latent_update(batch, tasks, per_task, rng, [] {});
   }
@@ -213,73 +254,7 @@ class BisimBeliefLearner {
   /// treated as a constant (the reference's stop-gradient). `side`: see latent_update.
   template <class Side>
   double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats,
-                          Side&& side) {
-    const Index n = batch.size(), k = layout_.latent;
-    SIMBELIEF_ASSERT(stacked_h_.cols() == 2 * n && tasks * per_task == n, "latent_update: call build_agent_inputs first");
-    const auto obs = batch.obs.topRows(dims_.obs);
-    const auto next_obs = batch.next_obs.topRows(dims_.obs);
-    const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
-    const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
-    // The side job (the trainer's critic step) needs nothing from here, so with a lane bound it
-    // starts at once, beside the draws and g(o), g(o'); the bisimulation targets then follow it on
-    // the lane (they need g(o), g(o') and the dynamics' parameters before the step, through the
-    // predict paths with their own buffers) beside the rest of L_dyn. The gradients are summed
-    // afterwards in one fixed order. With float32 products the targets' two R_l predictions run on
-    // the main side, before the gate: there the lane's share (critic step + targets) was the longer
-    // one by about 2 ms at reference sizes; with bfloat16 products the critic step is faster and
-    // the shares are even without the move (benchmarks.md). The place changes no bit.
-    DynamicsStats dyn;
-    const bool rewards_on_main = detail::thread_product_precision() == ProductPrecision::float32;
-    detail::run_beside_gated(
-        side,
-        [&] {
-          if (!rewards_on_main) bisim_reward_predictions(batch, n);
-          stats.bisim = bisim_loss_and_sample_gradient(batch, n);
-        },
-        [&] {
-          // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn,
-          // fresh samples for L_bisim, then the pairing.
-          // exp(0.5 lv_l) once for both draws and both sample gradients (the same floats each time).
-          std_l_.resize(k, 2 * n);
-          for (Index i = 0; i < std_l_.size(); ++i) std_l_.data()[i] = std::exp(S(0.5) * lv_l_.data()[i]);
-          sample_diagonal_gaussian_from_std<S>(mu_l_, std_l_, rng, eps_dyn_, z_dyn_);
-          sample_diagonal_gaussian_from_std<S>(mu_l_, std_l_, rng, eps_bisim_, z_bisim_);
-          bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
-          dynamics_.zero_grad();
-          dynamics_.encode_states(obs, next_obs);
-          if (rewards_on_main) bisim_reward_predictions(batch, n);
-        },
-        [&] {
-          dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n),
-                                                     z_dyn_.rightCols(n));
-          // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
-          kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
-          d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
-          kl_diagonal_gaussian_backward_first<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, d_kl_, d_kl_mu_,
-                                                 d_kl_lv_);
-        });
-    stats.transition = dyn.transition;
-    stats.reward = dyn.reward;
-    stats.inverse = dyn.inverse;
-    stats.dynamics = dyn.total;
-    stats.kl = double(kl_.mean());
-
-    // dL/d[mu_l, lv_l] over [h, h']: L_dyn's share, then L_bisim's, then L_KL's.
-    d_latent_.setZero(2 * k, 2 * n);
-    if (config_.dynamics_weight != 1.0)
-      for (std::size_t b = 0; b < dynamics_.num_parameter_blocks(); ++b) dynamics_.gradients(b) *= S(config_.dynamics_weight);
-    accumulate_sample_gradient(dynamics_.grad_z(), 0, n, S(config_.dynamics_weight));
-    accumulate_sample_gradient(dynamics_.grad_z_next(), n, n, S(config_.dynamics_weight));
-    accumulate_bisim_gradient(n);
-    d_latent_.topLeftCorner(k, n) += d_kl_mu_;
-    d_latent_.bottomLeftCorner(k, n) += d_kl_lv_;
-
-    // Through the log-variance clamp, then one backward of psi_l over [h, h'].
-    d_latent_.bottomRows(k).array() *= lv_in_range_.array();
-    latent_.zero_grad();
-    latent_.backward_parameters(d_latent_);
-    return config_.dynamics_weight * stats.dynamics + config_.bisim_weight * stats.bisim + config_.kl_weight * stats.kl;
-  }
+                          Side&& side);
   double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats) {
     return latent_gradients(batch, tasks, per_task, rng, stats, [] {});
   }
@@ -293,19 +268,21 @@ class BisimBeliefLearner {
   }
 
   // ---- VAE ----------------------------------------------------------------------------------
-  /// One ELBO step on whole meta-episodes (spec §3.1); nothing else is touched.
+  /// One ELBO step on whole meta-episodes (docs/algorithm.md §3.1); nothing else is touched.
   ElboStats vae_update(const SequenceBatch<S>& batch, Rng& rng) {
     vae_.zero_grad();
     const ElboStats stats = vae_.loss_and_gradients(batch, rng);
     vae_optim_.step(vae_);
     return stats;
   }
+  /// The sequence step of BeliefLearner: vae_update.
+  ElboStats sequence_update(const SequenceBatch<S>& batch, Rng& rng) { return vae_update(batch, rng); }
 
   Vae& vae() noexcept { return vae_; }
   Encoder& encoder() noexcept { return vae_.encoder(); }
   const Encoder& encoder() const noexcept { return vae_.encoder(); }
-  BasicMLP<S>& latent_network() noexcept { return latent_; }
-  const BasicMLP<S>& latent_network() const noexcept { return latent_; }
+  LatentNet& latent_network() noexcept { return latent_; }
+  const LatentNet& latent_network() const noexcept { return latent_; }
   Dynamics& dynamics() noexcept { return dynamics_; }
   Belief& belief() noexcept { return belief_; }
   const Belief& belief() const noexcept { return belief_; }
@@ -314,7 +291,8 @@ class BisimBeliefLearner {
   template <class Archive>
   void serialize(Archive& ar) {
     ar("vae", vae_);
-    ar("latent_network", latent_);
+    if constexpr (requires { latent_.serialize(ar); }) ar("latent_network", latent_);
+    else ar("latent_network", latent_.parameters());  // a Module without serialize(): its parameters
     ar("dynamics", dynamics_);
     ar("belief", belief_);
     ar("vae_optimizer", vae_optim_);
@@ -326,23 +304,24 @@ class BisimBeliefLearner {
   }
 
  private:
-  static Config validated(Config c) {
-    constexpr const char* where = "BisimBeliefLearner::Config";
-    detail::require(c.latent_logvar_min < c.latent_logvar_max, where, "latent_logvar_max",
-                    "must exceed latent_logvar_min", c.latent_logvar_max);
-    detail::require(c.latent_belief_clip_norm >= 0, where, "latent_belief_clip_norm", "must be >= 0 (0 = off)",
-                    c.latent_belief_clip_norm);
-    detail::require(c.state_encoder_clip_norm >= 0, where, "state_encoder_clip_norm", "must be >= 0 (0 = off)",
-                    c.state_encoder_clip_norm);
-    detail::require(c.dynamics_weight >= 0 && std::isfinite(c.dynamics_weight), where, "dynamics_weight",
-                    "must be finite and >= 0", c.dynamics_weight);
-    detail::require(c.bisim_weight >= 0 && std::isfinite(c.bisim_weight), where, "bisim_weight",
-                    "must be finite and >= 0", c.bisim_weight);
-    detail::require(c.kl_weight >= 0 && std::isfinite(c.kl_weight), where, "kl_weight", "must be finite and >= 0",
-                    c.kl_weight);
-    for (Index h : c.latent_belief_hidden)
-      detail::require(h > 0, where, "latent_belief_hidden", "widths must be > 0", h);
-    return c;
+  static Config validated(Config c);
+  static typename LatentNet::Config latent_network_config(const Config& c) {
+    typename LatentNet::Config net = c.latent_network;
+    if constexpr (requires { net.hidden = c.latent_belief_hidden; }) net.hidden = c.latent_belief_hidden;
+    return net;
+  }
+  void start_acting(ActingState& state) {
+    state.h = encoder().initial_state(1);
+    encoder().prior(1, state.mu_r, state.logvar_r);
+  }
+  // psi_l's passes through the optional Module capabilities, with the plain ones where they are absent.
+  const Matrix<S>& latent_predict(ConstMatrixRef<S> h) {
+    if constexpr (requires { latent_.predict(h); }) return latent_.predict(h);
+    else return latent_.forward(h);
+  }
+  void latent_backward_parameters(ConstMatrixRef<S> d_out) {
+    if constexpr (requires { latent_.backward_parameters(d_out); }) latent_.backward_parameters(d_out);
+    else latent_.backward(d_out);
   }
   static typename Dynamics::Config dynamics_config(const Config& c) {
     typename Dynamics::Config d = c.dynamics;
@@ -389,59 +368,17 @@ class BisimBeliefLearner {
     x.middleRows(dims_.obs, layout_.latent) = belief_.mean();
     x.bottomRows(layout_.latent) = belief_.log_variance();
   }
-  // dL/dz of samples z = mu + exp(0.5 lv) eps for columns [first, first + count) of the stack.
-  void accumulate_sample_gradient(const Matrix<S>& d_z, Index first, Index count, S weight) {
-    const Index k = layout_.latent;
-    d_latent_.block(0, first, k, count) += weight * d_z;
-    d_latent_.block(k, first, k, count).array() +=
-        weight * d_z.array() * eps_dyn_.middleCols(first, count).array() * S(0.5) *
-        std_l_.middleCols(first, count).array();
-  }
-  // The first part of the bisimulation targets: the partners' samples and r_dist's two R_l
-  // predictions (R_l([g(o'), z'_i], a), R_l([g(o'), z'_j], a)), from g(o') and the parameters before
-  // the step. Must follow the draws and encode_states, and precede bisim_loss_and_sample_gradient.
-  void bisim_reward_predictions(const Batch<S>& batch, Index n) {
-    z_now_ = z_bisim_.leftCols(n);
-    z_next_ = z_bisim_.rightCols(n);
-    gather_partners<S>(z_now_, partner_, z_now_partner_);
-    gather_partners<S>(z_next_, partner_, z_next_partner_);
-    const Matrix<S>& g_next = dynamics_.encoded_next_state();
-    reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action);
-    reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action);
-  }
-  // L_bisim on the fresh samples with the dynamics distance as a constant target (full
-  // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics
-  // and the R_l predictions of bisim_reward_predictions.
-  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n) {
-    const Matrix<S>& g_o = dynamics_.encoded_state();
-    const Matrix<S>& g_next = dynamics_.encoded_next_state();
-    dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_);
-    dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_);
-    if (config_.inverse_dynamics) {
-      inverse_i_ = dynamics_.predict_inverse(g_o, z_now_, g_next, z_next_);
-      inverse_j_ = dynamics_.predict_inverse(g_o, z_now_partner_, g_next, z_next_partner_);
-    } else {
-      inverse_i_.setZero(dims_.act, n);
-      inverse_j_.setZero(dims_.act, n);
-    }
-    bisim_target<S>(reward_i_, reward_j_, mean_i_, std_i_, mean_j_, std_j_, inverse_i_, inverse_j_, config_.bisim_w2,
-                    distance_);
-    const double loss = double(bisim_loss<S>(z_now_, partner_, distance_, config_.bisim_form, d_z_bisim_));
-    d_z_bisim_ *= S(config_.bisim_weight);
-    return loss;
-  }
-  void accumulate_bisim_gradient(Index n) {
-    const Index k = layout_.latent;
-    d_latent_.topLeftCorner(k, n) += d_z_bisim_;
-    d_latent_.bottomLeftCorner(k, n).array() +=
-        d_z_bisim_.array() * eps_bisim_.leftCols(n).array() * S(0.5) * std_l_.leftCols(n).array();
-  }
+  void accumulate_sample_gradient(const Matrix<S>& d_z, Index first, Index count, S weight);
+  void bisim_reward_predictions(const Batch<S>& batch, Index n);
+  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n);
+  void accumulate_bisim_gradient(Index n);
+  double sum_latent_gradients(Index n, LatentStats& stats);
 
   Config config_;
   Dims dims_;
   Vae vae_;
   AugmentedLayout layout_;
-  BasicMLP<S> latent_;
+  LatentNet latent_;
   Dynamics dynamics_;
   Belief belief_;
   BlockAdam<S> vae_optim_;
@@ -455,4 +392,10 @@ class BisimBeliefLearner {
   std::vector<Index> partner_;
 };
 
+}  // namespace simbelief
+
+#include <simbelief/belief/bisim_belief_learner_losses.hpp>
+
+namespace simbelief {
+static_assert(BeliefLearner<BisimBeliefLearner<>>);
 }  // namespace simbelief

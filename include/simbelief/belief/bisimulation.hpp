@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief The belief-similarity (bisimulation) loss of paper eq. 5 as pure functions: the pairing
-/// rule, the dynamics-distance target and both loss forms with their gradients (spec §3.3, D2–D5).
+/// rule, the dynamics-distance target and both loss forms with their gradients (docs/algorithm.md §3.3, D2–D5).
 #pragma once
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/math.hpp>
@@ -65,7 +65,7 @@ void gather_partners(ConstMatrixRef<S> in, const std::vector<Index>& partner, Ma
   for (Index n = 0; n < in.cols(); ++n) out.col(n) = in.col(partner[std::size_t(n)]);
 }
 
-/// Assembles the dynamics distance D (spec §3.3) from the no-gradient predictions of both members
+/// Assembles the dynamics distance D (docs/algorithm.md §3.3) from the no-gradient predictions of both members
 /// of every pair: reward r_i, r_j (1 x N); transition means and stds (F x N); inverse actions (A x N).
 ///   D_{f,n} = Huber(r_i - r_j)_n + W2_{f,n} + a_bar,  a_bar = mean over all entries |I_i - I_j|
 /// (a_bar is one scalar for the whole batch, D4). With BisimW2::diagonal, D is 1 x N.

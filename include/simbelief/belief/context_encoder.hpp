@@ -16,7 +16,7 @@
 
 namespace simbelief {
 
-/// The context encoder of SimBelief (VariBAD's RNN encoder; algorithm.md §1.1).
+/// The context encoder of SimBelief (VariBAD's RNN encoder; docs/algorithm.md §1.1).
 ///
 /// Each transition (a_t, o_{t+1}, r_t) is embedded by feature extractors ReLU(Linear(.)), in the
 /// order action, state, reward; an extractor of width 0 is dropped from the concatenation entirely

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief BasicGaussianMixtureBelief<S>: the mixture of the specific belief b_r and the latent
-/// belief b_l that the policy and critics see (paper eq. 7; spec §2, §3.5, D1), with the optional
+/// belief b_l that the policy and critics see (paper eq. 7; docs/algorithm.md §2, §3.5, D1), with the optional
 /// distribution offset (paper eq. 9).
 #pragma once
 #include <simbelief/core/concepts.hpp>
@@ -24,7 +24,7 @@ enum class OffsetMode {
 /// w_r N(mu_r, v_r) + w_l N(mu_l, v_l),
 ///   mu = w_r mu_r + w_l mu_l,  v = max(1e-6, w_r (v_r + mu_r^2) + w_l (v_l + mu_l^2) - mu^2),
 /// fed as (mu, clamp(log v, -20, 2)). With an offset mode the offset network (128 -> 64 -> 64 ReLU,
-/// heads delta_mu and delta_var = max(raw, 1e-6), spec §1.3) reads the GRU state h and shifts the
+/// heads delta_mu and delta_var = max(raw, 1e-6), docs/algorithm.md §1.3) reads the GRU state h and shifts the
 /// mixture; the critic loss then trains it through `backward` (paper eq. 9). Independently of the
 /// mode, `offset_loss_and_gradients` is the reference's L_off = mean KL(N(dmu, dvar) || b_r).
 /// @code{.bib} @inproceedings{zhang2025simbelief, title={Learning Task Belief Similarity with Latent Dynamics for Meta-Reinforcement Learning}, booktitle={ICLR}, year={2025}} @endcode
@@ -123,7 +123,7 @@ class BasicGaussianMixtureBelief {
   const Matrix<S>& d_lv_l() const noexcept { return d_lv_l_; }
 
   /// The reference's offset regulariser L_off = mean over rows and K of KL(N(dmu, dvar) || b_r),
-  /// log dvar clamped to [-20, 2], b_r constant (spec §3.5). Accumulates the offset network's
+  /// log dvar clamped to [-20, 2], b_r constant (docs/algorithm.md §3.5). Accumulates the offset network's
   /// gradients; returns the loss.
   double offset_loss_and_gradients(ConstMatrixRef<S> h, ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r) {
     offset_from(offset_net_.forward(h));

@@ -3,9 +3,12 @@
 /// @brief Every public concept of simbelief, each with its contract. This is the contract page.
 #pragma once
 #include <simbelief/core/types.hpp>
-#include <simbelief/env/environment.hpp>
+#include <simbelief/core/batch.hpp>
+#include <simbelief/core/step_result.hpp>
 
 #include <concepts>
+#include <cstddef>
+#include <type_traits>
 #include <vector>
 
 namespace simbelief {
@@ -188,5 +191,185 @@ concept ParameterBlocks = requires(C c, const C cc, std::size_t i) {
   { c.gradients(i) } -> std::same_as<Vector<typename C::Scalar>&>;
   c.zero_grad();
 };
+
+/// The VAE's reward decoder p_phi over whole meta-episodes, e.g. BasicRewardDecoder.
+///
+/// - Constructed from (K, d_o, Config, Rng&).
+/// - `pair_loss_and_gradients(z, o', r, sequences, decoding, scale)` returns the summed
+///   reconstruction loss of beliefs z (K x (T+1)S, time-major) against the rewards r (1 x TS) with
+///   their next observations o' (d_o x TS), accumulates `scale` times its parameter gradients, and
+///   leaves dL/dz (already scaled) in `latent_gradient()`. `pair_loss(...)` is the same value without
+///   gradients (same random draws: none). `decoding` is the decoder's pairing rule (RewardDecoding).
+/// - Parameter blocks (ParameterBlocks) for the VAE's optimizer.
+/// Optional: `naive_pair_loss(...)` (a slow oracle for tests, used by VAE::naive_loss).
+template <class D, class Decoding = typename D::Decoding>
+concept SequenceRewardDecoder = HasScalarAndConfig<D> && ParameterBlocks<D> && std::copyable<D> &&
+    std::constructible_from<D, Index, Index, typename D::Config, Rng&> &&
+    requires(D d, const D cd, ConstMatrixRef<typename D::Scalar> m, Index n, Decoding decoding,
+             typename D::Scalar scale) {
+      { d.pair_loss_and_gradients(m, m, m, n, decoding, scale) } -> std::same_as<double>;
+      { d.pair_loss(m, m, m, n, decoding) } -> std::same_as<double>;
+      { cd.latent_gradient() } -> std::same_as<const Matrix<typename D::Scalar>&>;
+    };
+
+/// Latent dynamics over [g(s), z] for the latent task belief, e.g. LatentDynamics (paper eq. 4).
+///
+/// - Constructed from (Dims, K, Config, Rng&); `Config::inverse_weight` (0 = no inverse model) is
+///   set by the learner for the inverse-off ablation.
+/// - Training pass in two parts: `encode_states(o, o')` (g on both), after which `encoded_state()`
+///   and `encoded_next_state()` hold g(o), g(o'); then `loss_and_gradients_encoded(a, r, z, z')`
+///   returns the loss parts and accumulates parameter gradients, leaving dL/dz, dL/dz' in
+///   `grad_z()`, `grad_z_next()`.
+/// - Predict paths without gradients for the bisimulation targets, on their own buffers (they may
+///   run beside the training pass): `predict_transition(g, z, a, mean, std)`, `predict_reward(g', z',
+///   a)`, `predict_inverse(g, z, g', z')`.
+/// - Parameter blocks, each tagged with the model it belongs to by `block_part(i)` (DynamicsPart),
+///   so that the learner gives g, T_l/R_l and I_l their own optimizers.
+template <class D>
+concept LatentDynamicsModel = HasScalarAndConfig<D> && ParameterBlocks<D> &&
+    std::constructible_from<D, Dims, Index, typename D::Config, Rng&> &&
+    requires(D d, const D cd, typename D::Config config, ConstMatrixRef<typename D::Scalar> m,
+             Matrix<typename D::Scalar>& out, std::size_t i) {
+      config.inverse_weight = 0.0;
+      d.encode_states(m, m);
+      { d.loss_and_gradients_encoded(m, m, m, m).total } -> std::convertible_to<double>;
+      { cd.grad_z() } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      { cd.grad_z_next() } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      { cd.encoded_state() } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      { cd.encoded_next_state() } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      d.predict_transition(m, m, m, out, out);
+      { d.predict_reward(m, m, m) } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      { d.predict_inverse(m, m, m, m) } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      cd.block_part(i);
+    };
+
+/// The belief the agent conditions on, built from the specific belief b_r = (mu_r, lv_r), the latent
+/// belief b_l = (mu_l, lv_l) and the encoder state h (each K x N, h H x N), e.g.
+/// GaussianMixtureBelief (paper eqs. 6, 7 and 9).
+///
+/// - Constructed from (K, H, Config, Rng&). `Config::weight_specific` and `weight_latent` are the
+///   mixture weights (the learner sets 1 and 0 for the latent-off ablation); `Config::offset` names
+///   where an offset network acts (its value `OffsetMode::none` means nowhere).
+/// - `combine(...)` caches for `backward(d_mean, d_log_variance)`, which accumulates the parameter
+///   gradients of the offset network; `predict(...)` does not cache. Both leave the result in
+///   `mean()` and `log_variance()` (K x N).
+/// - `offset_loss_and_gradients(h, mu_r, lv_r)`: the offset network's own loss (paper eq. 9 as the
+///   reference trains it), accumulating its gradients.
+template <class B>
+concept MixtureBelief = HasScalarAndConfig<B> && ParameterBlocks<B> &&
+    std::constructible_from<B, Index, Index, typename B::Config, Rng&> &&
+    requires(B b, const B cb, typename B::Config config, ConstMatrixRef<typename B::Scalar> m) {
+      config.weight_specific = 1.0;
+      config.weight_latent = 0.0;
+      config.offset;
+      b.combine(m, m, m, m, m);
+      b.predict(m, m, m, m, m);
+      b.backward(m, m);
+      { cb.mean() } -> std::same_as<const Matrix<typename B::Scalar>&>;
+      { cb.log_variance() } -> std::same_as<const Matrix<typename B::Scalar>&>;
+      { b.offset_loss_and_gradients(m, m, m) } -> std::same_as<double>;
+    };
+
+/// Statistics a learner reports per update, which the trainer averages and maximises over an
+/// iteration: a `finite` flag (false when any value was NaN or infinite) and two functions found by
+/// argument-dependent lookup, `accumulate_stats(sum, x, weight)` (sum += weight * x, fieldwise, with
+/// `finite` and-ed) and `keep_maxima(max, x)` (fieldwise maximum that keeps a NaN).
+template <class T>
+concept UpdateStatistics = std::default_initializable<T> && std::copyable<T> &&
+    requires(T t, const T ct, double w) {
+      { ct.finite } -> std::convertible_to<bool>;
+      accumulate_stats(t, ct, w);
+      keep_maxima(t, ct);
+    };
+
+/// The critic step that the trainer hands to a learner's update, e.g. MetaTrainer's. `run(true)`
+/// runs the SAC critic step and returns dL_Q/dx, the critics' loss gradient with respect to the
+/// agent input x (agent_input_dim x B); `run(false)` runs it without that gradient (the returned
+/// matrix is then unspecified). A learner calls `run` exactly once per update, at any point before it
+/// returns, and may run it on another core beside its own work when `may_run_beside()` says so (the
+/// step reads the batch's agent inputs, writes only the agent, and has its own random stream).
+template <class C, class S>
+concept CriticStep = requires(C c, const C cc, bool input_gradient) {
+  { c.run(input_gradient) } -> std::same_as<const Matrix<S>&>;
+  { cc.may_run_beside() } -> std::same_as<bool>;
+};
+
+namespace detail {
+/// The least type that models CriticStep, for checking learners against BeliefLearner.
+template <class S>
+struct CriticStepArchetype {
+  const Matrix<S>& run(bool);
+  bool may_run_beside() const;
+};
+}  // namespace detail
+
+/// The belief side that MetaTrainer drives: everything the trainer calls, and nothing else, e.g.
+/// BisimBeliefLearner (SimBelief; with `latent_belief = false` the off-policy VariBAD form). The
+/// trainer owns the buffers and the schedule; the learner owns its networks, optimizers and the
+/// meaning of what it stores.
+///
+/// Acting (one meta-episode at a time, batch 1; `ActingState` carries the belief across the N
+/// inner episodes):
+/// - `begin_meta_episode(state)`: the prior belief of a new meta-episode.
+/// - `observe(a, o', r, reset_first, state)`: the belief after the transition (a, o', r); with
+///   `reset_first` the recurrent state is zeroed before the transition is encoded (the trainer's B4
+///   rule, docs/algorithm.md §8).
+/// - `agent_input(o, state, x)`: the agent's input x (agent_input_dim() x 1) for observation o.
+/// - `store_row(o, state, row)`: what the policy buffers keep for o under this belief
+///   (stored_dim() x 1); a batch of such rows is what `prepare_agent_batch` and `update` read.
+/// Optional: `reference_evaluation_prior(state)`, the prior the reference code uses at evaluation
+/// (SimBelief's B8 quirk); the trainer calls it where its `fix_eval_prior` is false.
+///
+/// Training (one RL update on a batch of stored rows laid out task-major, `tasks` blocks of
+/// `per_task` rows):
+/// 1. `prepare_agent_batch(stored, agent_batch)`: x, x' and everything else the critic step reads
+///    (action, reward, terminal), from the stored rows.
+/// 2. `update(stored, tasks, per_task, rng, critic)`: the learner's own step; it runs the critic
+///    step (CriticStep) exactly once inside, wherever its gradient routing needs it. Returns
+///    `UpdateStats` (UpdateStatistics).
+/// 3. `rebuild_actor_input(stored, x)`: x for the actor step, after the learner's step.
+/// Sequences (the VAE side): `sequence_update(sequences, rng)` on whole meta-episodes, returning
+/// `SequenceStats` (UpdateStatistics). It touches nothing that the RL-side calls read, so the
+/// trainer may run it on another thread beside the RL updates.
+/// Checkpoints: `serialize(archive)` with every trained parameter and optimizer moment.
+template <class L>
+concept BeliefLearner = HasScalarAndConfig<L> &&
+    std::constructible_from<L, Dims, typename L::Config, Rng&> &&
+    requires { typename L::ActingState; typename L::UpdateStats; typename L::SequenceStats; } &&
+    UpdateStatistics<typename L::UpdateStats> && UpdateStatistics<typename L::SequenceStats> &&
+    requires(L l, const L cl, typename L::ActingState& state, ConstMatrixRef<typename L::Scalar> m,
+             Matrix<typename L::Scalar>& out, const Batch<typename L::Scalar>& stored,
+             Batch<typename L::Scalar>& agent_batch, const SequenceBatch<typename L::Scalar>& sequences,
+             detail::CriticStepArchetype<typename L::Scalar>& critic, Index n, bool flag, Rng& rng) {
+      { cl.agent_input_dim() } -> std::same_as<Index>;
+      { cl.stored_dim() } -> std::same_as<Index>;
+      l.begin_meta_episode(state);
+      l.observe(m, m, m, flag, state);
+      l.agent_input(m, state, out);
+      l.store_row(m, state, out);
+      l.prepare_agent_batch(stored, agent_batch);
+      { l.update(stored, n, n, rng, critic) } -> std::same_as<typename L::UpdateStats>;
+      l.rebuild_actor_input(stored, out);
+      { l.sequence_update(sequences, rng) } -> std::same_as<typename L::SequenceStats>;
+    };
+
+/// What MetaTrainer needs of its agent, e.g. SAC: constructed from (Dims of the agent input and the
+/// action, Config, Rng&); `policy()` (a StochasticPolicy) for acting; the critic step on a batch of
+/// agent inputs (`update_critic(batch, rng, stats, input_gradient)`, with dL_Q/dx then in
+/// `critic_obs_gradient()`); the actor step on x (`update_actor(x, rng, stats)`); a learning-rate
+/// scale for schedules. `Stats` is what the steps fill.
+/// Optional: `begin_actor_update(x, rng)` and `finish_actor_update(x, stats)`, the actor step in two
+/// parts (the draws, then the rest), so that the trainer can draw the next batch beside the second.
+template <class A>
+concept MetaTrainerAgent = HasScalarAndConfig<A> && requires { typename A::Stats; } &&
+    std::constructible_from<A, Dims, typename A::Config, Rng&> &&
+    requires(A a, const Batch<typename A::Scalar>& batch, ConstMatrixRef<typename A::Scalar> x, Rng& rng,
+             typename A::Stats& stats, bool flag, double scale) {
+      requires StochasticPolicy<std::remove_cvref_t<decltype(a.policy())>>;
+      a.update_critic(batch, rng, stats, flag);
+      { a.critic_obs_gradient() } -> std::convertible_to<const Matrix<typename A::Scalar>&>;
+      a.update_actor(x, rng, stats);
+      a.set_learning_rate_scale(scale);
+    };
 
 }  // namespace simbelief

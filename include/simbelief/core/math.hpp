@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Small numerically careful scalar kernels: huber, softplus, sigmoid, log_sum_exp.
+/// @brief Small numerically careful scalar kernels: huber, softplus, sigmoid, log_sum_exp, max_keeping_nan.
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -34,5 +34,11 @@ S log_sum_exp(S a, S b) {
   const S m = std::max(a, b);
   return m + std::log(std::exp(a - m) + std::exp(b - m));
 }
+
+namespace detail {
+/// max(a, b) that lets a NaN through (std::max drops it when it is the second argument): for
+/// maxima of statistics, where a NaN must stay visible.
+inline double max_keeping_nan(double a, double b) { return (b > a || std::isnan(b)) && !std::isnan(a) ? b : a; }
+}  // namespace detail
 
 }  // namespace simbelief

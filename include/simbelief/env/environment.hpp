@@ -1,16 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Value types shared by environments: StepResult. (The concepts live in core/concepts.hpp.)
+/// @brief Value types shared by environments: StepResult (defined in core/step_result.hpp, so that the
+/// concepts of core/concepts.hpp need nothing from env/).
 #pragma once
-#include <simbelief/core/types.hpp>
-
-namespace simbelief {
-
-/// What one environment step reports. The new observation is read from `observation()`.
-struct StepResult {
-  double reward = 0.0;  ///< raw reward of this step (no scaling anywhere)
-  bool done = false;    ///< the (inner) episode ended with this step
-  bool success = false; ///< the task's goal condition (`is_goal_state`) holds after this step
-};
-
-}  // namespace simbelief
+#include <simbelief/core/step_result.hpp>

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Batch<S> and BasicReplayBuffer<S>: a transition ring buffer that grows on demand.
+/// @brief BasicReplayBuffer<S>: a transition ring buffer that grows on demand (fills a Batch<S>).
 #pragma once
+#include <simbelief/core/batch.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -9,26 +10,6 @@
 #include <algorithm>
 
 namespace simbelief {
-
-/// A batch of B transitions, one per column.
-template <class S>
-struct Batch {
-  Matrix<S> obs;       ///< d_obs x B
-  Matrix<S> action;    ///< d_act x B, policy space [-1, 1]
-  Matrix<S> reward;    ///< 1 x B
-  Matrix<S> next_obs;  ///< d_obs x B
-  Matrix<S> terminal;  ///< 1 x B; 1 stops bootstrapping (the reference: goal reached)
-
-  Index size() const noexcept { return obs.cols(); }
-  /// Shapes the batch (allocates only when the shape changes).
-  void resize(Index obs_dim, Index act_dim, Index rows) {
-    obs.resize(obs_dim, rows);
-    action.resize(act_dim, rows);
-    reward.resize(1, rows);
-    next_obs.resize(obs_dim, rows);
-    terminal.resize(1, rows);
-  }
-};
 
 /// Ring buffer of transitions with a fixed capacity whose storage grows geometrically as rows
 /// arrive (nothing is pre-allocated up to the capacity). Sampling is uniform with replacement over

@@ -3,11 +3,12 @@
 /// @brief SAC<Policy, Critic>: soft actor-critic with twin critics, Polyak targets and optional
 /// automatic entropy tuning.
 #pragma once
+#include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/core/math.hpp>
 #include <simbelief/nn/parameters.hpp>
 #include <simbelief/optim/adam.hpp>
-#include <simbelief/rl/replay_buffer.hpp>
 
 #include <cmath>
 #include <limits>
@@ -27,7 +28,27 @@ struct SACStats {
   bool finite = true;         ///< every loss and gradient norm above is finite
 };
 
-/// Soft Actor-Critic (Haarnoja et al. 2018) as SimBelief uses it (spec §1.9-1.10, §3.6, §4):
+/// sum += weight * x, fieldwise (UpdateStatistics).
+inline void accumulate_stats(SACStats& sum, const SACStats& x, double weight) {
+  sum.q_loss += weight * x.q_loss, sum.policy_loss += weight * x.policy_loss, sum.alpha += weight * x.alpha;
+  sum.alpha_loss += weight * x.alpha_loss, sum.q_mean += weight * x.q_mean;
+  sum.log_prob_mean += weight * x.log_prob_mean;
+  sum.critic_grad_norm += weight * x.critic_grad_norm, sum.policy_grad_norm += weight * x.policy_grad_norm;
+  sum.finite = sum.finite && x.finite;
+}
+/// Fieldwise maximum that keeps a NaN (UpdateStatistics).
+inline void keep_maxima(SACStats& max, const SACStats& x) {
+  using detail::max_keeping_nan;
+  max.q_loss = max_keeping_nan(max.q_loss, x.q_loss), max.policy_loss = max_keeping_nan(max.policy_loss, x.policy_loss);
+  max.alpha = max_keeping_nan(max.alpha, x.alpha), max.alpha_loss = max_keeping_nan(max.alpha_loss, x.alpha_loss);
+  max.q_mean = max_keeping_nan(max.q_mean, x.q_mean);
+  max.log_prob_mean = max_keeping_nan(max.log_prob_mean, x.log_prob_mean);
+  max.critic_grad_norm = max_keeping_nan(max.critic_grad_norm, x.critic_grad_norm);
+  max.policy_grad_norm = max_keeping_nan(max.policy_grad_norm, x.policy_grad_norm);
+  max.finite = max.finite && x.finite;
+}
+
+/// Soft Actor-Critic (Haarnoja et al. 2018) as SimBelief uses it (docs/algorithm.md §1.9-1.10, §3.6, §4):
 ///   y = r + (1 - d) gamma (min_i Q'_i(x', a') - alpha log pi(a'|x')),  a' ~ pi(.|x')
 ///   L_Q = mean (Q1(x,a) - y)^2 + mean (Q2(x,a) - y)^2
 ///   L_pi = mean (alpha log pi(a~|x) - min_i Q_i(x, a~)),  a~ ~ pi(.|x) reparameterised
@@ -44,6 +65,7 @@ class SAC {
  public:
   using Scalar = typename Policy::Scalar;
   using S = Scalar;
+  using Stats = SACStats;
   struct Config {
     typename Policy::Config policy{};   ///< actor network
     typename Critic::Config critic{};   ///< twin critic networks

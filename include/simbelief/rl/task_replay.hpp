@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Per-task buffers of meta-RL (spec §5.2): TaskReplay (transition buffers, one per train
+/// @brief Per-task buffers of meta-RL (docs/algorithm.md §5.2): TaskReplay (transition buffers, one per train
 /// task) and MetaEpisodeBuffer (FIFOs of whole meta-episodes for the VAE).
 #pragma once
-#include <simbelief/belief/vae.hpp>
+#include <simbelief/core/batch.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/rl/replay_buffer.hpp>

@@ -1,0 +1,103 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief ExecutionContext: how many threads the library's work may use and at which precision its
+/// float products run, as one explicit object that the trainer owns and a user may create for any
+/// component (e.g. SAC::update outside a trainer).
+#pragma once
+#include <simbelief/core/error.hpp>
+#include <simbelief/core/types.hpp>
+#include <simbelief/detail/lanes.hpp>
+#include <simbelief/detail/product_precision.hpp>
+
+#include <memory>
+#include <utility>
+
+namespace simbelief {
+
+/// The numbers of an ExecutionContext.
+struct ExecutionConfig {
+  /// Threads the work may use, in [1, max_threads]. Results are bit-identical for every value: work
+  /// is cut where the shapes say, never where the threads are (detail/lanes.hpp).
+  Index threads = 1;
+  /// Precision of the float products run inside the context (float32: the reference's arithmetic;
+  /// bfloat16: operands rounded to bfloat16, sums in float; needs AVX512-BF16).
+  ProductPrecision products = ProductPrecision::float32;
+};
+
+/// How work is spread over threads, and the products' precision, for the calls run inside it.
+///
+/// With `threads` = 1 everything runs on the calling thread. With 2 or more, `run(f)` gives f one
+/// product lane: each large product is cut in two halves (disjoint output columns or rows) that run
+/// side by side, and a component may run an independent step beside its own (the trainer's critic
+/// step beside the latent step); and `run_beside(side, main)` runs a long side job (the trainer's VAE
+/// updates) on a worker of its own while `main` runs here. The cuts are two-way, so threads beyond 2
+/// give the same bits and, today, no further speed-up (docs/benchmarks.md says how the design would
+/// spread over N cores). Calls made outside `run` see neither the lanes nor the precision.
+///
+/// Not copyable (it owns threads); one context serves one caller at a time.
+class ExecutionContext {
+ public:
+  static constexpr Index max_threads = 256;
+
+  explicit ExecutionContext(ExecutionConfig config = {}) : config_(validated(config)) {}
+  ExecutionContext(const ExecutionContext&) = delete;
+  ExecutionContext& operator=(const ExecutionContext&) = delete;
+
+  Index threads() const noexcept { return config_.threads; }
+  ProductPrecision products() const noexcept { return config_.products; }
+  const ExecutionConfig& config() const noexcept { return config_; }
+
+  /// Runs f() on this thread with the context's product lane and precision bound for its duration.
+  template <class F>
+  decltype(auto) run(F&& f) {
+    if (config_.threads > 1 && !product_lane_) product_lane_ = std::make_unique<detail::WorkerLane>();
+    detail::LaneScope lane(config_.threads > 1 ? product_lane_.get() : nullptr);
+    detail::ProductPrecisionScope precision(config_.products);
+    return std::forward<F>(f)();
+  }
+
+  /// Runs side() on the context's side worker while main() runs here (threads > 1), else main() then
+  /// side(). The side job runs with float32 products and no product lane (its own products run
+  /// whole); it must write state disjoint from main's and use its own random stream, so that the
+  /// order cannot change a bit. Rethrows what either threw.
+  template <class Side, class Main>
+  void run_beside(Side&& side, Main&& main) {
+    if (config_.threads <= 1) {
+      main();
+      side();
+      return;
+    }
+    if (!side_worker_) side_worker_ = std::make_unique<detail::WorkerLane>();
+    auto job = [&] {
+      detail::LaneScope no_lane(nullptr);
+      detail::ProductPrecisionScope float_products(ProductPrecision::float32);
+      side();
+    };
+    while (!side_worker_->try_claim()) {}  // idle between calls: only this context posts to it
+    side_worker_->post(job);
+    try {
+      main();
+    } catch (...) {
+      if (!side_worker_->try_cancel()) side_worker_->wait();
+      throw;
+    }
+    if (side_worker_->try_cancel()) job();  // never started (busy machine): run it here
+    else side_worker_->wait();
+  }
+
+ private:
+  static ExecutionConfig validated(ExecutionConfig c) {
+    constexpr const char* where = "ExecutionConfig";
+    detail::require(c.threads >= 1 && c.threads <= max_threads, where, "threads", "must be in [1, 256]", c.threads);
+    detail::require(c.products == ProductPrecision::float32 || detail::bf16_products_available, where, "products",
+                    "bfloat16 needs a build whose target has AVX512-BF16 (e.g. -march=native on AMD Zen 4/5 or Intel "
+                    "Sapphire Rapids), and this build has not", "bfloat16");
+    return c;
+  }
+
+  ExecutionConfig config_;
+  std::unique_ptr<detail::WorkerLane> product_lane_;  // threads > 1: the second core's share of products
+  std::unique_ptr<detail::WorkerLane> side_worker_;   // threads > 1: long side jobs (VAE updates)
+};
+
+}  // namespace simbelief

@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// @brief What MetaTrainer reports: BasicIterationStats (one iteration), EvaluationResult (one
+/// evaluation of a task list) and EvaluationStep (one step of an evaluation, for observers).
+#pragma once
+#include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/core/step_result.hpp>
+#include <simbelief/core/types.hpp>
+#include <simbelief/rl/sac.hpp>
+
+#include <vector>
+
+namespace simbelief {
+
+/// Evaluation of a set of tasks: one meta-episode per task, deterministic policy (docs/algorithm.md §5.5).
+struct EvaluationResult {
+  double success = 0;                   ///< fraction of tasks whose goal held after any step
+  double return_mean = 0;               ///< mean meta-episode return (sum over the N episodes)
+  std::vector<double> episode_returns;  ///< mean return of episode k = 0..N-1 (the last one also holds any extra episodes of inner envs that end early)
+  Index tasks = 0;
+};
+
+/// One step of an evaluation, as passed to an evaluate() observer: the observation the policy acted
+/// on, its deterministic action, the step's result, and the belief the action was conditioned on:
+/// the learner's acting state (BisimBeliefLearner: b_r and b_l, each K x 1) and the agent input x
+/// built from it (BisimBeliefLearner: [o; mixture mean; mixture log-variance]). At step 0 of the
+/// meta-episode these are the priors.
+/// @tparam S the learner's scalar
+/// @tparam BeliefState the learner's ActingState
+template <class S, class BeliefState>
+struct EvaluationStep {
+  Index task = 0;     ///< position of the task in the evaluated list
+  Index episode = 0;  ///< inner episode 0..N-1
+  Index step = 0;     ///< step within the inner episode, 0..H-1
+  const Eigen::VectorXd* observation = nullptr;       ///< what the policy acted on
+  const Eigen::VectorXd* next_observation = nullptr;  ///< the observation after the step
+  const Eigen::VectorXd* action = nullptr;
+  const StepResult* result = nullptr;
+  const BeliefState* belief = nullptr;   ///< the learner's belief the action was chosen from
+  const Matrix<S>* agent_input = nullptr;  ///< x, the policy's input (agent_input_dim x 1)
+};
+
+/// What one iteration did, for an agent whose steps report AgentStats and a learner whose updates
+/// report LearnerStats (RL side) and SequenceStats (sequence side); each models UpdateStatistics.
+template <class AgentStats, class LearnerStats, class SequenceStats>
+struct BasicIterationStats {
+  Index iteration = 0;            ///< iterations completed
+  Index env_steps = 0;            ///< environment steps so far
+  double collection_seconds = 0;  ///< this iteration's data collection
+  double rl_seconds = 0;          ///< this iteration's RL updates (critic, learner's step, actor)
+  double vae_seconds = 0;         ///< this iteration's sequence (VAE) updates (overlapped with RL when threads > 1)
+  double wall_seconds = 0;        ///< this iteration's wall time
+  AgentStats sac{};               ///< last RL update, agent side
+  LearnerStats latent{};          ///< last RL update, learner side
+  SequenceStats elbo{};           ///< last sequence update
+  // The block of updates as a whole: means over this iteration's RL (sequence) updates, and the
+  // fieldwise maxima over its RL updates (e.g. the largest gradient norms before clipping).
+  // Non-finite updates make these non-finite too.
+  AgentStats sac_mean{};          ///< mean over the iteration's RL updates
+  LearnerStats latent_mean{};     ///< mean over the iteration's RL updates
+  SequenceStats elbo_mean{};      ///< mean over the iteration's sequence updates
+  AgentStats sac_max{};           ///< fieldwise maximum over the iteration's RL updates
+  LearnerStats latent_max{};      ///< fieldwise maximum over the iteration's RL updates
+  Index rl_updates = 0, vae_updates = 0;  ///< updates this iteration made
+  bool finite = true;             ///< every update of the iteration reported finite values
+};
+
+/// The statistics of the default composition (SAC and BisimBeliefLearner).
+using IterationStats = BasicIterationStats<SACStats, LatentStats, ElboStats>;
+
+}  // namespace simbelief
