@@ -123,7 +123,7 @@ class VAE {
   struct Config {
     typename Encoder::Config encoder{};  ///< q_phi (GRU 128, K = 10, embeddings 16/32/16)
     typename Decoder::Config decoder{};  ///< p_phi (state embedding 32, hidden {64, 32})
-    double kl_weight = 0.1;              ///< weight of the KL chain (`kl_weight`, 0.1 in every config), >= 0
+    double kl_weight = 0.1;              ///< weight of the KL chain (reference 0.1; 1.0 in the cheetah and walker configs), >= 0
     Decoding decoding = Decoding::all_positions;  ///< all_positions = the reference (B1)
   };
 
