@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Every document a comment, test or page cites must be in the repository:
-# - no "spec §", "../shared" or "shared/spec" anywhere;
+# - no citation of the design notes that live beside the repository, not in it: the word "spec"
+#   followed by a section sign, a path into the parent folder's "shared" tree, or that tree's "spec"
+#   folder (the patterns are spelled with character classes so that this file does not match itself);
 # - outside docs/, algorithm.md and environments.md only as docs/algorithm.md and docs/environments.md;
 # - every "algorithm.md §X.Y" / "environments.md §X" (with or without docs/, link form included) names
 #   a section heading ("## X. ..." or "### X.Y ...") that exists in that page.
@@ -36,9 +38,9 @@ find "${paths[@]}" -type f ! -path "$self" -print0 | perl -0ne '
   my $in_docs = $file =~ m{^docs/};
   while (my $line = <$fh>) {
     my @why;
-    push @why, "\"spec §\"" if $line =~ /spec §/;
-    push @why, "\"../shared\"" if $line =~ m{\.\./shared};
-    push @why, "\"shared/spec\"" if $line =~ m{shared/spec};
+    push @why, "a section of the outside spec" if $line =~ /sp[e]c \xC2\xA7/;
+    push @why, "a path into the outside shared folder" if $line =~ m{\.\./sh[a]red};
+    push @why, "a path into the outside spec folder" if $line =~ m{sh[a]red/sp[e]c};
     push @why, "\"$1.md\" without docs/" if !$in_docs && $line =~ m{(?<!docs/)\b(algorithm|environments)\.md};
     while ($line =~ m{\b(algorithm|environments)\.md\)?\s*§(\d+(?:\.\d+)?)}g) {
       push @why, "$1.md §$2: no such section" unless $sections{$1}{$2};
