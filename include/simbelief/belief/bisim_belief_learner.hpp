@@ -13,6 +13,7 @@
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/detail/lanes.hpp>
+#include <simbelief/detail/module_calls.hpp>
 #include <simbelief/detail/product_precision.hpp>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/model/latent_dynamics.hpp>
@@ -173,7 +174,7 @@ class BisimBeliefLearner {
       logvar.setZero(layout_.latent, h.cols());
       return;
     }
-    const Matrix<S>& out = latent_predict(h);
+    const Matrix<S>& out = detail::predict_or_forward(latent_, h);
     mean = out.topRows(layout_.latent);
     logvar = out.bottomRows(layout_.latent).cwiseMax(S(config_.latent_logvar_min)).cwiseMin(S(config_.latent_logvar_max));
   }
@@ -313,15 +314,6 @@ class BisimBeliefLearner {
   void start_acting(ActingState& state) {
     state.h = encoder().initial_state(1);
     encoder().prior(1, state.mu_r, state.logvar_r);
-  }
-  // psi_l's passes through the optional Module capabilities, with the plain ones where they are absent.
-  const Matrix<S>& latent_predict(ConstMatrixRef<S> h) {
-    if constexpr (requires { latent_.predict(h); }) return latent_.predict(h);
-    else return latent_.forward(h);
-  }
-  void latent_backward_parameters(ConstMatrixRef<S> d_out) {
-    if constexpr (requires { latent_.backward_parameters(d_out); }) latent_.backward_parameters(d_out);
-    else latent_.backward(d_out);
   }
   static typename Dynamics::Config dynamics_config(const Config& c) {
     typename Dynamics::Config d = c.dynamics;

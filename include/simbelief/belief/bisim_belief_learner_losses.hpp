@@ -138,7 +138,7 @@ double BisimBeliefLearner<E, D, B, L, R>::sum_latent_gradients(Index n, LatentSt
   // Through the log-variance clamp, then one backward of psi_l over [h, h'].
   d_latent_.bottomRows(k).array() *= lv_in_range_.array();
   latent_.zero_grad();
-  latent_backward_parameters(d_latent_);
+  detail::backward_parameters_or_backward(latent_, d_latent_);
   return config_.dynamics_weight * stats.dynamics + config_.bisim_weight * stats.bisim + config_.kl_weight * stats.kl;
 }
 

@@ -43,6 +43,15 @@ class ExecutionContext {
   ExecutionContext(const ExecutionContext&) = delete;
   ExecutionContext& operator=(const ExecutionContext&) = delete;
 
+  /// Throws ConfigError naming `where` (the Config that carries these fields) unless `threads` is in
+  /// [1, max_threads] and `products` is available in this build.
+  static void check(Index threads, ProductPrecision products, const char* where) {
+    detail::require(threads >= 1 && threads <= max_threads, where, "threads", "must be in [1, 256]", threads);
+    detail::require(products == ProductPrecision::float32 || detail::bf16_products_available, where, "products",
+                    "bfloat16 needs a build whose target has AVX512-BF16 (e.g. -march=native on AMD Zen 4/5 or Intel "
+                    "Sapphire Rapids), and this build has not", "bfloat16");
+  }
+
   Index threads() const noexcept { return config_.threads; }
   ProductPrecision products() const noexcept { return config_.products; }
   const ExecutionConfig& config() const noexcept { return config_; }
@@ -87,11 +96,7 @@ class ExecutionContext {
 
  private:
   static ExecutionConfig validated(ExecutionConfig c) {
-    constexpr const char* where = "ExecutionConfig";
-    detail::require(c.threads >= 1 && c.threads <= max_threads, where, "threads", "must be in [1, 256]", c.threads);
-    detail::require(c.products == ProductPrecision::float32 || detail::bf16_products_available, where, "products",
-                    "bfloat16 needs a build whose target has AVX512-BF16 (e.g. -march=native on AMD Zen 4/5 or Intel "
-                    "Sapphire Rapids), and this build has not", "bfloat16");
+    check(c.threads, c.products, "ExecutionConfig");
     return c;
   }
 

@@ -5,6 +5,7 @@
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/detail/module_calls.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
 #include <simbelief/nn/layer_norm.hpp>
 #include <simbelief/nn/linear.hpp>
@@ -387,8 +388,7 @@ class LatentDynamics {
 
   template <class M>
   static const Matrix<S>& infer(M& m, const Matrix<S>& x) {
-    if constexpr (requires { m.predict(x); }) return m.predict(x);
-    else return m.forward(x);
+    return detail::predict_or_forward(m, x);
   }
 
   template <class F>

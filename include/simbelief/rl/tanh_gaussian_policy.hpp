@@ -4,6 +4,7 @@
 #pragma once
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/detail/module_calls.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
 
 namespace simbelief {
@@ -58,8 +59,7 @@ class TanhGaussianPolicy {
     d_out_.resize(2 * act_dim_, d_mean_.cols());
     d_out_.topRows(act_dim_) = d_mean_;
     d_out_.bottomRows(act_dim_) = d_log_std_;
-    if constexpr (requires { net_.backward_parameters(d_out_); }) net_.backward_parameters(d_out_);
-    else net_.backward(d_out_);
+    detail::backward_parameters_or_backward(net_, d_out_);
   }
 
   /// Deterministic action tanh(mean(obs)), used in evaluation.
@@ -90,8 +90,7 @@ class TanhGaussianPolicy {
     return Net(dims.obs, 2 * dims.act, std::move(net_config), rng);
   }
   const Matrix<S>& predict(ConstMatrixRef<S> obs) {
-    if constexpr (requires { net_.predict(obs); }) return net_.predict(obs);
-    else return net_.forward(obs);
+    return detail::predict_or_forward(net_, obs);
   }
 
   Config config_;

@@ -5,6 +5,7 @@
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/lanes.hpp>
+#include <simbelief/detail/module_calls.hpp>
 #include <simbelief/nn/parameters.hpp>
 
 #include <utility>
@@ -158,12 +159,10 @@ class TwinCritic {
     dq2_ = dq.row(1);
   }
   static const Matrix<S>& predict(Net& net, const Matrix<S>& x) {
-    if constexpr (requires { net.predict(x); }) return net.predict(x);
-    else return net.forward(x);
+    return detail::predict_or_forward(net, x);
   }
   static void backward_parameters(Net& net, const Matrix<S>& dq) {
-    if constexpr (requires { net.backward_parameters(dq); }) net.backward_parameters(dq);
-    else net.backward(dq);
+    detail::backward_parameters_or_backward(net, dq);
   }
   const Matrix<S>& backward_input(Net& net, const Matrix<S>& dq) {
     if constexpr (requires { net.backward_input(dq); }) {

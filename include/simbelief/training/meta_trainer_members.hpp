@@ -21,17 +21,13 @@ auto MetaTrainer<Tasks, Learner, Agent>::validated(Config c) -> Config {
                   c.rl_updates_per_iteration);
   detail::require(c.vae_updates_per_iteration >= 0, where, "vae_updates_per_iteration", "must be >= 0",
                   c.vae_updates_per_iteration);
-  detail::require(c.products == ProductPrecision::float32 || detail::bf16_products_available, where, "products",
-                  "bfloat16 needs a build whose target has AVX512-BF16 (e.g. -march=native on AMD Zen 4/5 or Intel "
-                  "Sapphire Rapids), and this build has not", "bfloat16");
+  ExecutionContext::check(c.threads, c.products, where);
   detail::require(c.meta_batch >= 1, where, "meta_batch", "must be >= 1", c.meta_batch);
   detail::require(c.batch_per_task >= 1, where, "batch_per_task", "must be >= 1", c.batch_per_task);
   detail::require(c.vae_sequences_per_task >= 1, where, "vae_sequences_per_task", "must be >= 1",
                   c.vae_sequences_per_task);
   detail::require(c.policy_buffer_capacity >= 1, where, "policy_buffer_capacity", "must be >= 1",
                   c.policy_buffer_capacity);
-  detail::require(c.threads >= 1 && c.threads <= ExecutionContext::max_threads, where, "threads",
-                  "must be in [1, 256]", c.threads);
   detail::require(c.sac_lr_decay_start >= 0 && c.sac_lr_decay_start <= 1, where, "sac_lr_decay_start",
                   "must be in [0, 1]", c.sac_lr_decay_start);
   detail::require(c.sac_lr_final_scale > 0 && c.sac_lr_final_scale <= 1, where, "sac_lr_final_scale",
