@@ -10,6 +10,7 @@ add_executable(simbelief_tests
   core/test_serialization.cpp
   core/test_error.cpp
   core/test_checkpoint.cpp
+  io/test_json_value.cpp
   detail/test_box_muller.cpp
   detail/test_exact_sqrt.cpp
   detail/test_gemm.cpp
