@@ -10,6 +10,10 @@ endfunction()
 simbelief_add_example(sac_point_robot)
 simbelief_add_example(point_robot_sparse)
 simbelief_add_example(custom_components)  # a Module, environment and task family of the user's own
+# The README's user program: the library alone (no JSON library, no flag parser).
+add_executable(user_program user_program.cpp)
+target_link_libraries(user_program PRIVATE simbelief::simbelief)
+simbelief_target_options(user_program)
 simbelief_add_example(panda_reach)  # --backend kinematic always; bullet / mujoco with their options ON
 
 # MuJoCo task suites (-DSIMBELIEF_WITH_MUJOCO=ON).

@@ -88,6 +88,11 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME resume_after_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/resume_after_kill.sh
            $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(resume_after_kill PROPERTIES LABELS learning TIMEOUT 600)
+  # The README's user program (a MetaRun in ~20 lines): exact resume after SIGKILL, and the
+  # README's copy of the program is the file that is built.
+  add_test(NAME user_program_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/user_program_resume.sh
+           $<TARGET_FILE:user_program> $<TARGET_FILE:point_robot_sparse> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(user_program_resume PROPERTIES LABELS learning TIMEOUT 600)
   # A MetaTrainer over a Module, environment and task family written in the example: trained eval
   # success must beat the untrained policy's, both measured in the run.
   add_test(NAME custom_components COMMAND $<TARGET_FILE:custom_components> --check)

@@ -16,6 +16,10 @@
 #include <simbelief/core/step_result.hpp>
 #include <simbelief/core/types.hpp>
 
+#include <simbelief/io/file.hpp>
+#include <simbelief/io/json_value.hpp>
+#include <simbelief/io/process.hpp>
+
 #include <simbelief/nn/activation.hpp>
 #include <simbelief/nn/batch_norm.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
@@ -49,7 +53,10 @@
 #include <simbelief/model/latent_dynamics.hpp>
 
 #include <simbelief/training/iteration_stats.hpp>
+#include <simbelief/training/meta_run.hpp>
+#include <simbelief/training/meta_run_export.hpp>
 #include <simbelief/training/meta_trainer.hpp>
+#include <simbelief/training/run_outputs.hpp>
 
 #include <simbelief/export/policy_export.hpp>
 

@@ -163,6 +163,16 @@ check "export: its first action matches the dump" 'python3 -c "import csv,sys; r
 expect_error "export: an existing header is not overwritten" "exists; choose another or pass --overwrite" "$bin" --eval-only "$dir/a" --out "$dir/e5" --export-policy "$dir/exported.hpp"
 expect_error "--episodes needs --eval-only" "--episodes is for --eval-only" "$bin" --episodes 3
 expect_error "resume keeps its config" "only --threads, --checkpoint-every and --progress-every" "$bin" --resume "$dir/a" --seed 3
+# A checkpoint copied into another run's folder is not resumed (its config is not the folder's).
+"$bin" --preset fast --seed 6 --iterations 1 --rl-updates 2 --vae-updates 1 --threads 1 --out "$dir/c" > /dev/null
+mkdir -p "$dir/c/checkpoints"
+cp "$dir/a/checkpoints/latest.ckpt" "$dir/c/checkpoints/latest.ckpt"
+expect_error "resume refuses another run's checkpoint" "was not written by the run whose config.json is" "$bin" --resume "$dir/c"
+# --overwrite replaces the earlier run's outputs, its checkpoints and dumps included: nothing of it
+# can be resumed or evaluated afterwards.
+"$bin" --preset fast --seed 7 --iterations 1 --rl-updates 2 --vae-updates 1 --threads 1 --out "$dir/c" --overwrite > /dev/null
+check "--overwrite removes the earlier run's checkpoints" '[ ! -e "$dir/c/checkpoints" ]'
+expect_error "an overwritten run cannot be resumed" "cannot resume" "$bin" --resume "$dir/c"
 
 echo "$fails failed"
 [ "$fails" -eq 0 ]

@@ -89,4 +89,18 @@ inline std::string read_file(const std::filesystem::path& path) {
   return bytes;
 }
 
+/// Checks before long work that a file can later be written at `path`: creates its folder and
+/// opens (then removes) a probe file beside it. @throws ConfigError naming the path when it cannot.
+inline void check_writable(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  if (ec) throw ConfigError("cannot create the folder of " + path.string() + ": " + ec.message());
+  const std::filesystem::path probe = path.string() + ".probe";
+  {
+    std::ofstream os(probe, std::ios::binary | std::ios::trunc);
+    if (!os) throw ConfigError("cannot write " + path.string() + " (opening a file there failed)");
+  }
+  std::filesystem::remove(probe, ec);
+}
+
 }  // namespace simbelief

@@ -79,7 +79,39 @@ class MetaTrainer {
     ProductPrecision products = ProductPrecision::float32;
   };
 
-  MetaTrainer(Tasks tasks, Config config, Rng& rng)
+  /// Builds the networks from `rng`. The trainer's own training and evaluation streams (step(),
+  /// evaluate(tasks)) are seeded from a copy of it, so `rng` advances by the networks' draws only.
+  MetaTrainer(Tasks tasks, Config config, Rng& rng) : MetaTrainer(std::move(tasks), std::move(config), rng, 0) {
+    Rng copy = rng;
+    training_rng_.seed(copy());
+    evaluation_rng_.seed(copy());
+  }
+
+  /// Everything from one seed, as the run layer (MetaRun) and the examples do: the networks from
+  /// stream seed + 1, training from stream seed, evaluation from stream seed ^ 0x9e3779b97f4a7c15.
+  /// The trainer owns and checkpoints these streams (serialize), so a resumed run draws what an
+  /// uninterrupted one would.
+  MetaTrainer(Tasks tasks, Config config, std::uint64_t seed)
+      : MetaTrainer(std::move(tasks), std::move(config), Rng(seed + 1), 0) {
+    training_rng_.seed(seed);
+    evaluation_rng_.seed(seed ^ 0x9e3779b97f4a7c15ULL);
+  }
+
+  /// One iteration drawing from the trainer's own training stream.
+  bool step() { return step(training_rng_); }
+  /// Evaluation drawing start states from the trainer's own evaluation stream.
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks) { return evaluate(tasks, evaluation_rng_); }
+  template <class Observer>
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Index episodes, Observer&& observer) {
+    return evaluate(tasks, evaluation_rng_, episodes, std::forward<Observer>(observer));
+  }
+  /// The trainer's own streams (step(), evaluate(tasks)); part of serialize().
+  Rng& training_rng() noexcept { return training_rng_; }
+  Rng& evaluation_rng() noexcept { return evaluation_rng_; }
+
+ private:
+  template <class InitRng>  // Rng& or a temporary Rng, which lives until this constructor returns
+  MetaTrainer(Tasks tasks, Config config, InitRng&& rng, int)
       : tasks_(std::move(tasks)), config_(validated(std::move(config))),
         context_(std::make_unique<ExecutionContext>(
             ExecutionConfig{.threads = config_.threads, .products = config_.products})),
@@ -91,6 +123,7 @@ class MetaTrainer {
         vae_buffers_(Index(tasks_.train_tasks().size()), env_.observation_dim(), env_.action_dim(),
                      env_.episode_length(), config_.vae_buffer_capacity) {}
 
+ public:
   /// One iteration (initial pool on the first call, collection, RL updates, VAE updates).
   /// Returns true once `iterations` iterations are done.
   bool step(Rng& rng) {
@@ -221,7 +254,8 @@ class MetaTrainer {
   /// The complete training state: networks and targets, optimizer moments and step counts, both
   /// kinds of buffers, counters and the current iteration's task draw. The task set itself is not
   /// stored: resume by constructing the trainer with the same task set (same seed), then reading.
-  /// Random streams are the caller's (store them beside this; the archives handle Rng).
+  /// The trainer's own random streams are part of it; streams a caller passes to step(rng) or
+  /// evaluate(tasks, rng) are the caller's to store (the archives handle Rng).
   template <class Archive>
   void serialize(Archive& ar) {
     ar("iteration", iteration_);
@@ -240,6 +274,8 @@ class MetaTrainer {
     ar("agent", agent_);
     ar("policy_buffers", policy_buffers_);
     ar("vae_buffers", vae_buffers_);
+    ar("training_rng", training_rng_);
+    ar("evaluation_rng", evaluation_rng_);
     // After the first iteration every train task has data (the initial pool); updates sample them.
     if (iteration_ > 0)
       for (Index t = 0; t < train_count; ++t)
@@ -348,6 +384,7 @@ class MetaTrainer {
   MetaEpisodeBuffer<S> vae_buffers_;
   Index iteration_ = 0, env_steps_ = 0;
   Stats last_{};
+  Rng training_rng_, evaluation_rng_;
   bool vae_finite_ = true;
   std::vector<Index> update_tasks_;
   Batch<S> batch_;
