@@ -187,46 +187,7 @@ class MetaTrainer {
   /// for the paper's "first 5 rollouts" OOD protocol), calling observer(const Step&) after every
   /// step. Same random draws as evaluate(tasks, rng) when episodes equals N.
   template <class Observer>
-  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes, Observer&& observer) {
-    detail::require(episodes >= 1, "MetaTrainer::evaluate", "episodes", "must be >= 1", episodes);
-    BamdpWrapperConfig wrapper = env_.config();
-    wrapper.episodes_per_task = episodes;
-    EvaluationResult result;
-    result.tasks = Index(tasks.size());
-    result.episode_returns.assign(std::size_t(episodes), 0.0);
-    Step info;
-    info.belief = &acting_;
-    info.agent_input = &x_;
-    for (std::size_t i = 0; i < tasks.size(); ++i) {
-      Env env(env_.inner(), wrapper);
-      env.set_task(tasks[i]);
-      double total = 0;
-      bool success = false;
-      info.task = Index(i);
-      run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r, const Eigen::VectorXd& obs,
-                                                     const Eigen::VectorXd& action) {
-        // An inner env that ends early (e.g. the walker's fall) starts extra episodes within the
-        // T = N * H steps; their returns go to the last slot.
-        result.episode_returns[std::min(std::size_t(episode), result.episode_returns.size() - 1)] += r.reward;
-        total += r.reward;
-        success = success || r.success;
-        info.episode = episode;
-        info.step = env.step_in_episode() - 1;
-        info.observation = &obs;
-        info.next_observation = &env.observation();
-        info.action = &action;
-        info.result = &r;
-        observer(static_cast<const Step&>(info));
-      });
-      result.return_mean += total;
-      result.success += success ? 1.0 : 0.0;
-    }
-    const double n = std::max<double>(1.0, double(tasks.size()));
-    result.return_mean /= n;
-    result.success /= n;
-    for (double& v : result.episode_returns) v /= n;
-    return result;
-  }
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes, Observer&& observer);
 
   /// One RL update (critic, latent losses, actor) on a fresh batch from the current iteration's
   /// tasks; exposed for benchmarks and custom schedules. step() calls it rl_updates_per_iteration times.
