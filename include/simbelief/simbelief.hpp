@@ -8,6 +8,7 @@
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/checkpoint.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/execution_context.hpp>
 #include <simbelief/core/math.hpp>

@@ -3,11 +3,13 @@
 /// @brief The belief-similarity (bisimulation) loss of paper eq. 5 as pure functions: the pairing
 /// rule, the dynamics-distance target and both loss forms with their gradients (docs/algorithm.md §3.3, D2–D5).
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
 
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -19,17 +21,41 @@ enum class BisimPairing {
   random_derangement,  ///< tasks permuted at random with no fixed point (same index k)
 };
 
+/// Names of the pairing rules in configs (core/describe.hpp).
+constexpr std::array<EnumName<BisimPairing>, 2> enum_names(BisimPairing) {
+  return {{
+      EnumName<BisimPairing>{BisimPairing::task_reversal, "task_reversal"},
+      EnumName<BisimPairing>{BisimPairing::random_derangement, "random_derangement"},
+  }};
+}
+
 /// How the belief distances are matched to the dynamics distances.
 enum class BisimLossForm {
   global_norm,  ///< the reference: (||Z||_F - ||D||_F)^2 over the whole batch (one scalar match)
   per_pair,     ///< DBC-style: mean_n (sum_k |z_n,k - z_pi(n),k| - d_n)^2, d_n = mean_f D_n,f
 };
 
+/// Names of the loss forms in configs (core/describe.hpp).
+constexpr std::array<EnumName<BisimLossForm>, 2> enum_names(BisimLossForm) {
+  return {{
+      EnumName<BisimLossForm>{BisimLossForm::global_norm, "global_norm"},
+      EnumName<BisimLossForm>{BisimLossForm::per_pair, "per_pair"},
+  }};
+}
+
 /// Which Wasserstein-2 distance between the predicted latent transitions enters D.
 enum class BisimW2 {
   per_dimension,  ///< the reference: sqrt(dmu_f^2 + dsigma_f^2) for each latent state dim f (D is F x N)
   diagonal,       ///< the closed form sqrt(sum_f dmu_f^2 + dsigma_f^2) of diagonal Gaussians (D is 1 x N)
 };
+
+/// Names of the W2 distances in configs (core/describe.hpp).
+constexpr std::array<EnumName<BisimW2>, 2> enum_names(BisimW2) {
+  return {{
+      EnumName<BisimW2>{BisimW2::per_dimension, "per_dimension"},
+      EnumName<BisimW2>{BisimW2::diagonal, "diagonal"},
+  }};
+}
 
 /// Partner index of each of the `tasks * per_task` rows (rows laid out task-major: n = m * per_task + k),
 /// written to `partner` (whose capacity is kept, so repeated calls do not allocate).

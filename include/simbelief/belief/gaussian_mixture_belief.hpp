@@ -5,10 +5,12 @@
 /// distribution offset (paper eq. 9).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/nn/mlp.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace simbelief {
@@ -19,6 +21,15 @@ enum class OffsetMode {
   outside,  ///< mu_mix + delta_mu, log(v_mix + delta_var): the latest commented variant in the code
   inside,   ///< both components shifted (mu + delta_mu, v + delta_var) before moment matching
 };
+
+/// Names of the offset modes in configs (core/describe.hpp).
+constexpr std::array<EnumName<OffsetMode>, 3> enum_names(OffsetMode) {
+  return {{
+      EnumName<OffsetMode>{OffsetMode::none, "none"},
+      EnumName<OffsetMode>{OffsetMode::outside, "outside"},
+      EnumName<OffsetMode>{OffsetMode::inside, "inside"},
+  }};
+}
 
 /// The belief the agent conditions on: per latent dimension, the first two moments of the mixture
 /// w_r N(mu_r, v_r) + w_l N(mu_l, v_l),

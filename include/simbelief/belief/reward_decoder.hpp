@@ -5,6 +5,7 @@
 #pragma once
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/detail/dense.hpp>
@@ -12,6 +13,7 @@
 #include <simbelief/nn/mlp.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <utility>
@@ -24,6 +26,14 @@ enum class RewardDecoding {
   all_positions,  ///< the reference: every z_t, t = 0..T, decodes all T rewards, (1/T) sum_j, summed over t (B1)
   past_only,      ///< the paper's wording: for t >= 1, (1/t) sum_{j<t}; t = 0 contributes nothing
 };
+
+/// Names of the reward decodings in configs (core/describe.hpp).
+constexpr std::array<EnumName<RewardDecoding>, 2> enum_names(RewardDecoding) {
+  return {{
+      EnumName<RewardDecoding>{RewardDecoding::all_positions, "all_positions"},
+      EnumName<RewardDecoding>{RewardDecoding::past_only, "past_only"},
+  }};
+}
 
 /// The VAE reward decoder p_phi (docs/algorithm.md §1.8): r_hat = f([z, ReLU(Linear(d_o -> E)(o'))]) with
 /// ReLU hidden layers and a Linear(-> 1) output, torch-default init throughout.

@@ -5,7 +5,10 @@
 /// Layout rule used everywhere in simbelief: **one sample per column**. A batch of B observations of
 /// dimension d is a d x B matrix; a row vector of B values (rewards, log-probs) is a 1 x B matrix.
 #pragma once
+#include <simbelief/core/describe.hpp>
+
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <random>
 
@@ -40,5 +43,13 @@ enum class ProductPrecision {
              ///< Weights, gradients, optimizer state and every element-wise pass stay float, and so do
              ///< products of one column or fewer than 4 rows (acting, the critics' 1-row heads).
 };
+
+/// Names of the product precisions in configs (core/describe.hpp).
+constexpr std::array<EnumName<ProductPrecision>, 2> enum_names(ProductPrecision) {
+  return {{
+      EnumName<ProductPrecision>{ProductPrecision::float32, "float32"},
+      EnumName<ProductPrecision>{ProductPrecision::bfloat16, "bfloat16"},
+  }};
+}
 
 }  // namespace simbelief

@@ -5,8 +5,10 @@
 /// Included as nn/activation.hpp (the public spelling); it lives here, below nn/, because the
 /// private layer kernels (detail/dense.hpp) apply activations and detail/ depends only on core/.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/types.hpp>
 
+#include <array>
 #include <string_view>
 
 namespace simbelief {
@@ -14,6 +16,17 @@ namespace simbelief {
 /// Elementwise activations. Every derivative below is written in terms of the activation's
 /// *output* y, so modules cache only post-activation values.
 enum class Activation { identity, relu, elu, tanh, sigmoid };
+
+/// Names of the activations in configs (core/describe.hpp).
+constexpr std::array<EnumName<Activation>, 5> enum_names(Activation) {
+  return {{
+      EnumName<Activation>{Activation::identity, "identity"},
+      EnumName<Activation>{Activation::relu, "relu"},
+      EnumName<Activation>{Activation::elu, "elu"},
+      EnumName<Activation>{Activation::tanh, "tanh"},
+      EnumName<Activation>{Activation::sigmoid, "sigmoid"},
+  }};
+}
 
 /// Human-readable name, used in error messages and config dumps.
 constexpr std::string_view activation_name(Activation a) {

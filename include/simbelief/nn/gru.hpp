@@ -4,6 +4,7 @@
 /// reset-before-encode and back-propagation through time, and an allocation-free single-step mode.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -12,6 +13,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 
@@ -24,6 +26,14 @@ enum class GRUInit {
   orthogonal,     ///< stacked 3H x in and 3H x H weights orthogonal, all biases 0 (the reference)
   torch_default,  ///< every weight and bias ~ U(+-1/sqrt(H)) (PyTorch's nn.GRU default)
 };
+
+/// Names of the GRU inits in configs (core/describe.hpp).
+constexpr std::array<EnumName<GRUInit>, 2> enum_names(GRUInit) {
+  return {{
+      EnumName<GRUInit>{GRUInit::orthogonal, "orthogonal"},
+      EnumName<GRUInit>{GRUInit::torch_default, "torch_default"},
+  }};
+}
 
 /// One-layer gated recurrent unit (Cho et al. 2014) in PyTorch's convention, where the reset gate
 /// scales the whole recurrent term of the candidate, bias included:

@@ -2,10 +2,12 @@
 /// @file
 /// @brief Weight initialisers taking Rng&: torch-default, rlkit (fanin_init quirk), orthogonal.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
 
 #include <Eigen/QR>
+#include <array>
 #include <cmath>
 
 namespace simbelief {
@@ -16,6 +18,14 @@ enum class InitScheme {
   rlkit,          ///< hidden: weight ~ U(+-1/sqrt(out_features)) (rlkit fanin_init quirk), bias 0.1;
                   ///< last layer: weight and bias ~ U(+-last_layer_init)
 };
+
+/// Names of the init schemes in configs (core/describe.hpp).
+constexpr std::array<EnumName<InitScheme>, 2> enum_names(InitScheme) {
+  return {{
+      EnumName<InitScheme>{InitScheme::torch_default, "torch_default"},
+      EnumName<InitScheme>{InitScheme::rlkit, "rlkit"},
+  }};
+}
 
 /// torch-default Linear init: weight (out x in) and bias ~ U(+-1/sqrt(in)).
 template <class DW, class DB>
