@@ -11,6 +11,7 @@
 #include <simbelief/belief/vae.hpp>
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/detail/lanes.hpp>
 #include <simbelief/detail/module_calls.hpp>
@@ -103,6 +104,37 @@ class BisimBeliefLearner {
     /// trains it by L_off. true repeats that work (and so the offset net's weights in checkpoints);
     /// false (default) skips it, which changes no other number and saves about 6% of an RL update.
     bool train_unused_offset = false;
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    /// latent_network is not listed (config.json has never held it): its `hidden` is latent_belief_hidden,
+    /// and listing it would add a key to every config.json (tests/io/test_config_describe.cpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("vae", c.vae);
+      v("dynamics", c.dynamics);
+      v("belief", c.belief);
+      v("latent_belief_hidden", c.latent_belief_hidden);
+      v("latent_logvar_min", c.latent_logvar_min);
+      v("latent_logvar_max", c.latent_logvar_max);
+      v("vae_optimizer", c.vae_optimizer);
+      v("latent_belief_optimizer", c.latent_belief_optimizer);
+      v("state_encoder_optimizer", c.state_encoder_optimizer);
+      v("decoder_optimizer", c.decoder_optimizer);
+      v("inverse_optimizer", c.inverse_optimizer);
+      v("offset_optimizer", c.offset_optimizer);
+      v("latent_belief_clip_norm", c.latent_belief_clip_norm);
+      v("state_encoder_clip_norm", c.state_encoder_clip_norm);
+      v("bisim_form", c.bisim_form);
+      v("bisim_w2", c.bisim_w2);
+      v("bisim_pairing", c.bisim_pairing);
+      v("dynamics_weight", c.dynamics_weight);
+      v("bisim_weight", c.bisim_weight);
+      v("kl_weight", c.kl_weight);
+      v("latent_belief", c.latent_belief);
+      v("inverse_dynamics", c.inverse_dynamics);
+      v("offset_kl_loss", c.offset_kl_loss);
+      v("train_unused_offset", c.train_unused_offset);
+    }
   };
 
   BisimBeliefLearner(Dims dims, Config config, Rng& rng)

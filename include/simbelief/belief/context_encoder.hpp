@@ -3,6 +3,7 @@
 /// @brief ContextEncoder<Net>: the recurrent posterior q_phi(z | tau_{:t}) with its Gaussian heads (psi_r).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/nn/activation.hpp>
@@ -63,6 +64,17 @@ class ContextEncoder {
     Index action_embedding = 16; ///< width of ReLU(Linear(d_a)); 0 drops the action (point robot: 0)
     Index state_embedding = 32;  ///< width of ReLU(Linear(d_o)) of the next observation; 0 drops it
     Index reward_embedding = 16; ///< width of ReLU(Linear(1)) of the reward (point robot: 8); 0 drops it
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("net", c.net);
+      v("hidden_dim", c.hidden_dim);
+      v("latent_dim", c.latent_dim);
+      v("action_embedding", c.action_embedding);
+      v("state_embedding", c.state_embedding);
+      v("reward_embedding", c.reward_embedding);
+    }
   };
 
   /// @param dims dims.obs = d_o (the wrapped observation, done flag included), dims.act = d_a

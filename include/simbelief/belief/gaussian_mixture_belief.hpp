@@ -53,6 +53,18 @@ class BasicGaussianMixtureBelief {
     double min_variance = 1e-6;    ///< floor of the mixture variance and of delta_var
     double min_log_variance = -20; ///< clamp of the fed log-variance
     double max_log_variance = 2;
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("weight_specific", c.weight_specific);
+      v("weight_latent", c.weight_latent);
+      v("offset", c.offset);
+      v("offset_hidden", c.offset_hidden);
+      v("min_variance", c.min_variance);
+      v("min_log_variance", c.min_log_variance);
+      v("max_log_variance", c.max_log_variance);
+    }
   };
 
   /// @param latent_dim K; @param hidden_dim the GRU width read by the offset network

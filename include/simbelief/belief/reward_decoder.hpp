@@ -59,6 +59,14 @@ class BasicRewardDecoder {
     Index state_embedding = 32;         ///< width of ReLU(Linear(d_o)) of o'; 0 drops the observation
     std::vector<Index> hidden{64, 32};  ///< ReLU hidden widths, at least one ([64, 32] point/panda, [64, 64] cheetah)
     Index pair_chunk = 1024;            ///< pair columns per pass through layers 2.. (a speed/memory knob)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("state_embedding", c.state_embedding);
+      v("hidden", c.hidden);
+      v("pair_chunk", c.pair_chunk);
+    }
   };
 
   BasicRewardDecoder(Index latent_dim, Index obs_dim, Config config, Rng& rng)

@@ -7,6 +7,7 @@
 #include <simbelief/belief/reward_decoder.hpp>
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/core/random.hpp>
@@ -125,6 +126,15 @@ class VAE {
     typename Decoder::Config decoder{};  ///< p_phi (state embedding 32, hidden {64, 32})
     double kl_weight = 0.1;              ///< weight of the KL chain (reference 0.1; 1.0 in the cheetah and walker configs), >= 0
     Decoding decoding = Decoding::all_positions;  ///< all_positions = the reference (B1)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("encoder", c.encoder);
+      v("decoder", c.decoder);
+      v("kl_weight", c.kl_weight);
+      v("decoding", c.decoding);
+    }
   };
 
   /// @param dims dims.obs = d_o (wrapped observation), dims.act = d_a

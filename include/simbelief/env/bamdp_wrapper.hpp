@@ -29,6 +29,7 @@
 /// the public `map_action`.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/env/environment.hpp>
@@ -44,6 +45,13 @@ namespace simbelief {
 struct BamdpWrapperConfig {
   Index episodes_per_task = 2;      ///< N: inner episodes per meta-episode (`max_rollouts_per_task`)
   bool fix_inner_boundary = false;  ///< act on the new start after an inner done (false: terminal obs, §8 B6)
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, BamdpWrapperConfig>
+  friend void describe(V& v, Self& c) {
+    v("episodes_per_task", c.episodes_per_task);
+    v("fix_inner_boundary", c.fix_inner_boundary);
+  }
 };
 
 /// N-episode BAMDP around an Environment. Itself an Environment with Task = Env::Task.

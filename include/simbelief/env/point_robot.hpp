@@ -8,6 +8,7 @@
 /// BamdpWrapper appends the inner done flag.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -32,6 +33,19 @@ struct PointRobotConfig {
   double start_x_high = 1.5;    ///< upper end of the start x range
   double start_y_low = -0.5;    ///< start states: y ~ U[start_y_low, start_y_high)
   double start_y_high = 1.5;    ///< upper end of the start y range
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, PointRobotConfig>
+  friend void describe(V& v, Self& c) {
+    v("sparse", c.sparse);
+    v("goal_radius", c.goal_radius);
+    v("episode_length", c.episode_length);
+    v("action_bound", c.action_bound);
+    v("start_x_low", c.start_x_low);
+    v("start_x_high", c.start_x_high);
+    v("start_y_low", c.start_y_low);
+    v("start_y_high", c.start_y_high);
+  }
 };
 
 /// The 2-D point robot: s' = s + clip(a, -action_bound, action_bound), s unbounded.
@@ -151,6 +165,16 @@ struct PointRobotTasksConfig {
   Index num_eval = 20;                 ///< evaluation tasks: the last num_eval ids (train + eval <= num_tasks)
   double goal_semicircle_radius = 1.0; ///< goals are radius * (cos t, sin t); the paper's OOD uses 1.1, 1.2
   PointRobotConfig env{};              ///< configuration of every environment make_environment() returns
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, PointRobotTasksConfig>
+  friend void describe(V& v, Self& c) {
+    v("num_tasks", c.num_tasks);
+    v("num_train", c.num_train);
+    v("num_eval", c.num_eval);
+    v("goal_semicircle_radius", c.goal_semicircle_radius);
+    v("env", c.env);
+  }
 };
 
 /// The fixed, seeded Point-Robot task set: angles t_i ~ U(0, pi) drawn in order, shuffled by

@@ -4,6 +4,7 @@
 /// reward and inverse-dynamics models with the latent dynamics loss L_dyn (paper eq. 4, docs/algorithm.md §3.2).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/module_calls.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
@@ -82,6 +83,23 @@ class LatentDynamics {
     double min_std = 1e-4;         ///< lower bound of sigma_T (reference 1e-4), finite and > 0
     double max_std = 10;           ///< upper bound of sigma_T (reference 10), finite and > min_std
     double inverse_weight = 1.0;   ///< weight of L_I in L_dyn (reference 1; 0 = the inverse-off ablation, I_l unused)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("reward", c.reward);
+      v("transition", c.transition);
+      v("inverse", c.inverse);
+      v("state_encoder_hidden", c.state_encoder_hidden);
+      v("latent_state_dim", c.latent_state_dim);
+      v("augmented_embedding", c.augmented_embedding);
+      v("action_embedding", c.action_embedding);
+      v("transition_width", c.transition_width);
+      v("layer_norm", c.layer_norm);
+      v("min_std", c.min_std);
+      v("max_std", c.max_std);
+      v("inverse_weight", c.inverse_weight);
+    }
   };
 
   /// dims.obs = d_o, dims.act = d_a, latent_dim = K (belief sample dimension).

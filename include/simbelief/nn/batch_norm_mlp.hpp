@@ -5,6 +5,7 @@
 /// model, docs/algorithm.md §1.7).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/dense.hpp>
 #include <simbelief/detail/exact_sqrt.hpp>
@@ -86,6 +87,15 @@ class BasicBatchNormMLP {
     Activation hidden_activation = Activation::elu;     ///< after every BN (reference: ELU)
     Activation output_activation = Activation::tanh;    ///< after the last Linear (reference: tanh, actions in [-1, 1])
     double eps = 1e-5;                                  ///< added to the batch variance (PyTorch default), finite and > 0
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("hidden", c.hidden);
+      v("hidden_activation", c.hidden_activation);
+      v("output_activation", c.output_activation);
+      v("eps", c.eps);
+    }
   };
 
   BasicBatchNormMLP(Index in, Index out, Config config, Rng& rng) : config_(std::move(config)) {

@@ -75,6 +75,12 @@ class BasicGRU {
 
   struct Config {
     GRUInit init = GRUInit::orthogonal;  ///< parameter init; orthogonal + zero biases is the reference's
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("init", c.init);
+    }
   };
 
   /// @param in input dimension, @param out hidden size H. Draws W_ih then W_hh (or the whole flat

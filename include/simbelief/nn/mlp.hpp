@@ -3,6 +3,7 @@
 /// @brief BasicMLP<S>: a stack of dense layers with one flat parameter vector.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/dense.hpp>
 #include <simbelief/nn/init.hpp>
@@ -32,6 +33,16 @@ class BasicMLP {
     Activation output_activation = Activation::identity;  ///< after the last layer
     InitScheme init = InitScheme::torch_default;     ///< scheme of the hidden layers (and the last, see below)
     double last_layer_init = 0.0;  ///< if > 0: last weight and bias ~ U(+-last_layer_init) (rlkit: 3e-3 critic, 1e-3 policy)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("hidden", c.hidden);
+      v("hidden_activation", c.hidden_activation);
+      v("output_activation", c.output_activation);
+      v("init", c.init);
+      v("last_layer_init", c.last_layer_init);
+    }
   };
 
   BasicMLP(Index in, Index out, Config config, Rng& rng) : config_(std::move(config)) {

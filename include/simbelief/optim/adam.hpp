@@ -2,6 +2,7 @@
 /// @file
 /// @brief BasicAdam<S>: Adam with PyTorch's update rule and coupled (L2) weight decay.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/detail/exact_sqrt.hpp>
@@ -19,6 +20,16 @@ struct AdamConfig {
   double beta2 = 0.999;        ///< second-moment decay, in [0, 1)
   double eps = 1e-8;           ///< added to sqrt(v_hat), > 0
   double weight_decay = 0.0;   ///< coupled L2 (g += wd * theta, PyTorch Adam, not AdamW), >= 0
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, AdamConfig>
+  friend void describe(V& v, Self& c) {
+    v("lr", c.lr);
+    v("beta1", c.beta1);
+    v("beta2", c.beta2);
+    v("eps", c.eps);
+    v("weight_decay", c.weight_decay);
+  }
 };
 
 /// Adam (Kingma & Ba, 2015) exactly as torch.optim.Adam computes it:

@@ -5,6 +5,7 @@
 #pragma once
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/nn/parameters.hpp>
@@ -78,6 +79,22 @@ class SAC {
     bool auto_entropy = false;          ///< learn alpha (the reference keeps it fixed)
     double target_entropy = std::numeric_limits<double>::quiet_NaN();  ///< NaN means -|A|
     double grad_clip_value = 0.0;       ///< > 0: clamp actor and critic gradient elements (reference 18)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("policy", c.policy);
+      v("critic", c.critic);
+      v("policy_optimizer", c.policy_optimizer);
+      v("critic_optimizer", c.critic_optimizer);
+      v("alpha_optimizer", c.alpha_optimizer);
+      v("gamma", c.gamma);
+      v("tau", c.tau);
+      v("alpha", c.alpha);
+      v("auto_entropy", c.auto_entropy);
+      v("target_entropy", c.target_entropy);
+      v("grad_clip_value", c.grad_clip_value);
+    }
   };
 
   SAC(Dims dims, Config config, Rng& rng)

@@ -3,6 +3,7 @@
 /// @brief TanhGaussianPolicy<Net>: a network producing (mean, log_std) and a tanh-squashed sample.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/module_calls.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
@@ -20,6 +21,12 @@ class TanhGaussianPolicy {
   using S = Scalar;
   struct Config {
     typename Net::Config net{};  ///< the network's own Config (widths, activations, init)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("net", c.net);
+    }
   };
 
   TanhGaussianPolicy(Dims dims, Config config, Rng& rng)

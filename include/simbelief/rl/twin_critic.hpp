@@ -3,6 +3,7 @@
 /// @brief TwinCritic<Net>: two Q-networks Q_i([x, a]) and their Polyak-averaged targets.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/detail/lanes.hpp>
 #include <simbelief/detail/module_calls.hpp>
@@ -24,6 +25,12 @@ class TwinCritic {
   using S = Scalar;
   struct Config {
     typename Net::Config net{};  ///< both critics' network Config (reference: rlkit init, last layer 3e-3)
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("net", c.net);
+    }
   };
 
   TwinCritic(Dims dims, Config config, Rng& rng)

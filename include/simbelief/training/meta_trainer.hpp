@@ -5,6 +5,7 @@
 #pragma once
 #include <simbelief/belief/bisim_belief_learner.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/execution_context.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/core/error.hpp>
@@ -77,6 +78,33 @@ class MetaTrainer {
     /// float (needs AVX512-BF16; weights, gradients and everything element-wise stay float). Not
     /// the VAE updates, acting or evaluation.
     ProductPrecision products = ProductPrecision::float32;
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("learner", c.learner);
+      v("agent", c.agent);
+      v("wrapper", c.wrapper);
+      v("iterations", c.iterations);
+      v("initial_rollouts", c.initial_rollouts);
+      v("tasks_per_iteration", c.tasks_per_iteration);
+      v("rollouts_per_task", c.rollouts_per_task);
+      v("rl_updates_per_iteration", c.rl_updates_per_iteration);
+      v("vae_updates_per_iteration", c.vae_updates_per_iteration);
+      v("meta_batch", c.meta_batch);
+      v("batch_per_task", c.batch_per_task);
+      v("vae_sequences_per_task", c.vae_sequences_per_task);
+      v("policy_buffer_capacity", c.policy_buffer_capacity);
+      v("vae_buffer_capacity", c.vae_buffer_capacity);
+      v("threads", c.threads);
+      v("parallel_latent_min_rows", c.parallel_latent_min_rows);
+      v("fix_reset_after_encode", c.fix_reset_after_encode);
+      v("fix_warmup_actions", c.fix_warmup_actions);
+      v("fix_eval_prior", c.fix_eval_prior);
+      v("sac_lr_decay_start", c.sac_lr_decay_start);
+      v("sac_lr_final_scale", c.sac_lr_final_scale);
+      v("products", c.products);
+    }
   };
 
   MetaTrainer(Tasks tasks, Config config, Rng& rng)
