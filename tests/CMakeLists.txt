@@ -1,4 +1,6 @@
 find_package(doctest REQUIRED)
+# The tests compare JsonValue with nlohmann-json and read configs with the optional io/json_config.hpp.
+find_package(nlohmann_json 3 REQUIRED)
 
 # One runner; each file tests one header and is named after it (tests/<folder>/test_<header>.cpp).
 add_executable(simbelief_tests
@@ -11,6 +13,7 @@ add_executable(simbelief_tests
   core/test_error.cpp
   core/test_checkpoint.cpp
   io/test_json_value.cpp
+  io/test_config_describe.cpp
   detail/test_box_muller.cpp
   detail/test_exact_sqrt.cpp
   detail/test_gemm.cpp
@@ -36,7 +39,7 @@ add_executable(simbelief_tests
   env/test_bamdp_wrapper.cpp
   env/test_panda.cpp)
 target_include_directories(simbelief_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest)
+target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest nlohmann_json::nlohmann_json)
 simbelief_target_options(simbelief_tests)
 
 # Unit tests (everything but the learning and slow suites) and the seeded learning smoke tests.
@@ -80,7 +83,7 @@ foreach(header IN LISTS SIMBELIEF_PUBLIC_HEADERS)
   list(APPEND compile_sources ${tu})
 endforeach()
 add_library(simbelief_header_compile OBJECT ${compile_sources})
-target_link_libraries(simbelief_header_compile PRIVATE simbelief::simbelief)
+target_link_libraries(simbelief_header_compile PRIVATE simbelief::simbelief nlohmann_json::nlohmann_json)
 simbelief_target_options(simbelief_header_compile)
 
 # Whole-program checks of the example: exact resume after SIGKILL, refusal of corrupt checkpoints.
