@@ -2,10 +2,11 @@
 // core/describe.hpp and the describe() next to every Config: each description names every field of
 // its aggregate once (a field left out of a description fails here), enum names are complete and
 // unique, and io/config_json_writer.hpp + io/json_config.hpp round-trip non-default configs of the
-// default composition and of a double one, with the text nlohmann writes for the same document.
+// default composition, of a double one and of a Panda task set, with the text nlohmann writes.
 #include <simbelief/io/config_error_path.hpp>
 #include <simbelief/io/config_json_writer.hpp>
 #include <simbelief/io/json_config.hpp>
+#include <simbelief/env/panda/kinematic_reach.hpp>
 #include <simbelief/presets/point_robot.hpp>
 #include <simbelief/simbelief.hpp>
 
@@ -162,6 +163,13 @@ TEST_CASE("every Config's describe() names each of its fields once") {
   check_description<DoubleTrainer::Config>("MetaTrainer<double>::Config");
   check_description<sb::PointRobotConfig>("PointRobotConfig");
   check_description<sb::PointRobotTasksConfig>("PointRobotTasksConfig");
+  check_description<sb::panda::IkConfig>("panda::IkConfig");
+  check_description<sb::panda::ActionLawConfig>("panda::ActionLawConfig");
+  check_description<sb::panda::KinematicBackendConfig>("panda::KinematicBackendConfig");
+  check_description<sb::panda::ReachConfig>("panda::ReachConfig");
+  check_description<sb::panda::PushConfig>("panda::PushConfig");
+  check_description<sb::panda::PickAndPlaceConfig>("panda::PickAndPlaceConfig");
+  check_description<sb::KinematicPandaReachTasks::Config>("KinematicPandaReachTasks::Config");
 }
 
 TEST_CASE("the field counter counts vectors, strings, enums and nested aggregates as one field each") {
@@ -216,6 +224,13 @@ TEST_CASE("the point-robot presets and a double composition round-trip through J
   d.wrapper.episodes_per_task = 3;
   d.iterations = 12;
   check_round_trip(d);
+
+  sb::KinematicPandaReachTasks::Config reach;
+  reach.num_tasks = 30;
+  reach.env.goal_in_obs = false;
+  reach.env.action.ik.max_iterations = 7;
+  reach.backend.position_gain = 0.25;
+  check_round_trip(reach);
 }
 
 TEST_CASE("the JSON reader rejects what the description does not name, with the key's path") {

@@ -3,6 +3,7 @@
 /// @brief panda-gym v3's action law (docs/environments.md §5): end-effector displacement -> IK joint targets,
 /// finger width change -> finger targets; and the reference's PandaPush z remap (docs/algorithm.md §6.1).
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/env/panda/arm_table.hpp>
@@ -21,6 +22,15 @@ struct ActionLawConfig {
   double finger_step = 0.2;   ///< metres of finger-width change per unit action (a[3] * 0.2)
   double min_target_z = 0.0;  ///< the end-effector target's z is clipped to at least this (the table top)
   IkConfig ik{};              ///< the IK that turns the end-effector target into joint targets
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, ActionLawConfig>
+  friend void describe(V& v, Self& c) {
+    v("ee_step", c.ee_step);
+    v("finger_step", c.finger_step);
+    v("min_target_z", c.min_target_z);
+    v("ik", c.ik);
+  }
 };
 
 /// Throws ConfigError naming the field unless `c` is usable.

@@ -3,6 +3,7 @@
 /// @brief KinematicPandaBackend: a dependency-free Panda "simulator" that tracks joint targets with
 /// panda-gym's contact-free motor law (docs/environments.md §4, last paragraph). Reach only: it has no cube.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/env/panda/arm_table.hpp>
@@ -20,6 +21,14 @@ struct KinematicBackendConfig {
   Index substeps = substeps_per_step;  ///< substeps per environment step
   double substep_dt = panda::substep_dt;  ///< seconds per substep (joint velocities are per second)
   double position_gain = 0.1;  ///< fraction of the joint error closed per substep (pybullet POSITION_CONTROL)
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, KinematicBackendConfig>
+  friend void describe(V& v, Self& c) {
+    v("substeps", c.substeps);
+    v("substep_dt", c.substep_dt);
+    v("position_gain", c.position_gain);
+  }
 };
 
 /// Every substep moves each joint by position_gain * (target - q) and clamps it to its limits; with the

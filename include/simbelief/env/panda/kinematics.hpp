@@ -3,6 +3,7 @@
 /// @brief Panda forward kinematics, the analytic geometric Jacobian and damped-least-squares IK, all on
 /// fixed-size Eigen types (no heap allocation), from the table in arm_table.hpp.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/env/panda/arm_table.hpp>
@@ -118,6 +119,15 @@ struct IkConfig {
   Index max_iterations = 20;            ///< iterations at most (4-5 on average for panda-gym steps)
   double position_tolerance = 1e-4;     ///< stop when ||p* - p|| is below this (m) ...
   double orientation_tolerance = 1e-3;  ///< ... and the orientation error is below this (rad)
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, IkConfig>
+  friend void describe(V& v, Self& c) {
+    v("damping", c.damping);
+    v("max_iterations", c.max_iterations);
+    v("position_tolerance", c.position_tolerance);
+    v("orientation_tolerance", c.orientation_tolerance);
+  }
 };
 
 /// What solve_ik returns.

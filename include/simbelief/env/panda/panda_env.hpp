@@ -5,6 +5,7 @@
 /// aliases PandaReach, PandaPush, PandaPickAndPlace and their *Tasks.
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -195,6 +196,16 @@ class BasicPandaTasks {
     Index num_eval = Definition::default_num_eval;    ///< evaluation tasks (the last ids); train + eval <= num_tasks
     typename Definition::Config env{};                ///< configuration of every environment
     typename Backend::Config backend{};               ///< configuration of every environment's backend
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("num_tasks", c.num_tasks);
+      v("num_train", c.num_train);
+      v("num_eval", c.num_eval);
+      v("env", c.env);
+      v("backend", c.backend);
+    }
   };
 
   BasicPandaTasks(Config config, Rng& rng) : config_(validated(config)) {

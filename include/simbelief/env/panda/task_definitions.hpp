@@ -4,6 +4,7 @@
 /// docs/algorithm.md §6.5): Reach, Push and Pick-And-Place. Task types, configurations, seeded sampling,
 /// observation sizes, the sparse reward and the success test; engine-independent.
 #pragma once
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -45,6 +46,16 @@ struct ReachConfig {
   Index episode_length = 50;         ///< H (the reference's TimeLimit); `done` is reported on step H
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
   double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, ReachConfig>
+  friend void describe(V& v, Self& c) {
+    v("goal_in_obs", c.goal_in_obs);
+    v("distance_threshold", c.distance_threshold);
+    v("episode_length", c.episode_length);
+    v("action", c.action);
+    v("obs_position_scale", c.obs_position_scale);
+  }
 };
 /// Panda-Push: push the cube to a goal on the table, gripper closed. Defaults are the reference's.
 struct PushConfig {
@@ -54,6 +65,17 @@ struct PushConfig {
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
   double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
   bool z_remap = true;  ///< the reference wrapper's a_z -> -0.4 + (a_z + 1) / 2 * 0.05 (always down); false: plain a_z
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, PushConfig>
+  friend void describe(V& v, Self& c) {
+    v("goal_in_obs", c.goal_in_obs);
+    v("distance_threshold", c.distance_threshold);
+    v("episode_length", c.episode_length);
+    v("action", c.action);
+    v("obs_position_scale", c.obs_position_scale);
+    v("z_remap", c.z_remap);
+  }
 };
 /// Panda-Pick-And-Place: bring the cube to a goal that may be in the air; the 4th action moves the
 /// fingers. Defaults are the reference's.
@@ -63,6 +85,16 @@ struct PickAndPlaceConfig {
   Index episode_length = 50;         ///< H; `done` is reported on step H
   ActionLawConfig action{};          ///< panda-gym's action law and its IK
   double obs_position_scale = 1.0;   ///< multiplies the positions (ee, cube, goal) in the observation; 1: the reference
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, PickAndPlaceConfig>
+  friend void describe(V& v, Self& c) {
+    v("goal_in_obs", c.goal_in_obs);
+    v("distance_threshold", c.distance_threshold);
+    v("episode_length", c.episode_length);
+    v("action", c.action);
+    v("obs_position_scale", c.obs_position_scale);
+  }
 };
 
 /// Throws ConfigError naming the field unless the fields all task configs share are usable.
