@@ -3,15 +3,17 @@
 // its aggregate once (a field left out of a description fails here), enum names are complete and
 // unique, and io/config_json_writer.hpp + io/json_config.hpp round-trip non-default configs of the
 // default composition, of a double one and of a Panda task set, with the text nlohmann writes.
+#include <simbelief/env/panda/kinematic_reach.hpp>
 #include <simbelief/io/config_error_path.hpp>
 #include <simbelief/io/config_json_writer.hpp>
 #include <simbelief/io/json_config.hpp>
-#include <simbelief/env/panda/kinematic_reach.hpp>
 #include <simbelief/presets/point_robot.hpp>
 #include <simbelief/simbelief.hpp>
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
+
+#include "support/config_description_check.hpp"
 
 #include <cmath>
 #include <cstddef>
@@ -23,56 +25,8 @@
 namespace sb = simbelief;
 
 namespace describe_test {
-
-// ---- fields of an aggregate, counted at compile time ---------------------------------------------
-/// Converts to any field type; only named in unevaluated operands.
-struct AnyField {
-  template <class U>
-  operator U() const;
-};
-
-/// Whether T{AnyField{} x N} is well-formed. Each AnyField initialises one field, also a field that
-/// is itself an aggregate (a Config, std::array): brace elision applies only to an initializer that
-/// cannot initialise the element, and AnyField converts to every type. std::vector, std::string and
-/// enums take it through the conversion template (copy-initialisation considers no converting
-/// constructor that would need a second user-defined conversion, so there is no ambiguity). A field
-/// type with a constructor template taking anything (std::optional, std::function) would be
-/// ambiguous; no Config holds one.
-template <class T, std::size_t N>
-constexpr bool initializable_with() {
-  return []<std::size_t... I>(std::index_sequence<I...>) {
-    return requires { T{(void(I), AnyField{})...}; };
-  }(std::make_index_sequence<N>{});
-}
-
-/// The number of fields of aggregate T: the largest N for which initializable_with<T, N>.
-template <class T, std::size_t N = 0>
-constexpr std::size_t field_count() {
-  if constexpr (!initializable_with<T, N + 1>()) return N;
-  else return field_count<T, N + 1>();
-}
-
-// ---- names a description visits ---------------------------------------------------------------------
-struct NameCounter {
-  std::vector<std::string> names;
-  template <class T>
-  void operator()(const char* key, const T&) {
-    names.emplace_back(key);
-  }
-};
-
-/// Checks that describe() names as many fields as T has (less `unlisted`), each once.
-template <class T>
-void check_description(const char* type, std::size_t unlisted = 0) {
-  static_assert(std::is_aggregate_v<T>);
-  const T value{};
-  NameCounter counter;
-  describe(counter, value);
-  const std::set<std::string> unique(counter.names.begin(), counter.names.end());
-  INFO(std::string(type));
-  CHECK(counter.names.size() + unlisted == field_count<T>());
-  CHECK(unique.size() == counter.names.size());
-}
+using sb::test::check_description;
+using sb::test::field_count;
 
 template <sb::NamedEnum E>
 void check_enum_names(const char* type, std::size_t enumerators) {

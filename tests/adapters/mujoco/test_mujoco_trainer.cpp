@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: MIT
 // Both MuJoCo task families plug into MetaTrainer unchanged (BamdpWrapper inside): one tiny
-// iteration each, finite statistics, evaluation over eval tasks, identical runs for equal seeds.
+// iteration each, finite statistics, evaluation over eval tasks, identical runs for equal seeds; their
+// Configs' describe() names every field (tests/io/test_config_describe.cpp does the others).
 #include <doctest/doctest.h>
 #include <simbelief/adapters/mujoco/mujoco.hpp>
 #include <simbelief/training/meta_trainer.hpp>
+
+#include "support/config_description_check.hpp"
 
 #include <algorithm>
 
@@ -88,4 +91,11 @@ TEST_CASE("MetaTrainer evaluates inner envs that end early (the walker's fall): 
   CHECK(std::isfinite(eval.return_mean));
   CHECK(eval.return_mean != 0.0);
   CHECK(eval.episode_returns[0] + eval.episode_returns[1] == doctest::Approx(eval.return_mean).epsilon(1e-9));
+}
+
+TEST_CASE("the MuJoCo task configs' describe() names each of their fields once") {
+  sb::test::check_description<sb::CheetahVelSparseConfig>("CheetahVelSparseConfig");
+  sb::test::check_description<sb::CheetahVelSparseTasksConfig>("CheetahVelSparseTasksConfig");
+  sb::test::check_description<sb::WalkerRandParamsConfig>("WalkerRandParamsConfig");
+  sb::test::check_description<sb::WalkerRandParamsTasksConfig>("WalkerRandParamsTasksConfig");
 }

@@ -25,6 +25,7 @@
 #include <simbelief/adapters/mujoco/models.hpp>
 #include <simbelief/adapters/mujoco/mujoco_model.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -52,6 +53,21 @@ struct CheetahVelSparseConfig {
   /// Observation scaling (not in the reference; the defaults keep its raw observation):
   double obs_velocity_scale = 1.0;  ///< the 9 qvel entries are reported times this (> 0; 1 = the reference)
   bool observe_x_position = true;   ///< false: the torso-x entry (index 17, the absolute x) is reported as 0
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, CheetahVelSparseConfig>
+  friend void describe(V& v, Self& c) {
+    v("episode_length", c.episode_length);
+    v("frame_skip", c.frame_skip);
+    v("band", c.band);
+    v("band_reward", c.band_reward);
+    v("ctrl_cost_weight", c.ctrl_cost_weight);
+    v("reset_qpos_noise", c.reset_qpos_noise);
+    v("reset_qvel_noise", c.reset_qvel_noise);
+    v("model_path", c.model_path);
+    v("obs_velocity_scale", c.obs_velocity_scale);
+    v("observe_x_position", c.observe_x_position);
+  }
 };
 
 /// The half-cheetah running at a target velocity with the sparse band reward. Copies are deep.
@@ -215,6 +231,17 @@ struct CheetahVelSparseTasksConfig {
   double velocity_low = 0.0;   ///< v* ~ U(velocity_low, velocity_high); the paper's OOD uses [3, 4], [4, 5]
   double velocity_high = 3.0;  ///< upper end of the target-velocity range
   CheetahVelSparseConfig env{};  ///< configuration of every environment make_environment() returns
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, CheetahVelSparseTasksConfig>
+  friend void describe(V& v, Self& c) {
+    v("num_tasks", c.num_tasks);
+    v("num_train", c.num_train);
+    v("num_eval", c.num_eval);
+    v("velocity_low", c.velocity_low);
+    v("velocity_high", c.velocity_high);
+    v("env", c.env);
+  }
 };
 
 /// The fixed, seeded Cheetah-Vel-Sparse task set: u_i ~ U(0, 1) drawn in order, v*_i = lo + (hi - lo) u_i;

@@ -28,6 +28,7 @@
 #include <simbelief/adapters/mujoco/models.hpp>
 #include <simbelief/adapters/mujoco/mujoco_model.hpp>
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/types.hpp>
@@ -80,6 +81,25 @@ struct WalkerRandParamsConfig {
   double healthy_angle = 1.0;         ///< ... or |torso angle| >= this
   std::string model_path{};           ///< empty: the embedded MJCF; else a file with 8 bodies, 8 geoms, nv = 9, nu = 6
   double obs_velocity_scale = 1.0;    ///< the clipped qvel entries are reported times this (> 0; 1 = as specified)
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, WalkerRandParamsConfig>
+  friend void describe(V& v, Self& c) {
+    v("episode_length", c.episode_length);
+    v("frame_skip", c.frame_skip);
+    v("target_velocity", c.target_velocity);
+    v("band", c.band);
+    v("band_reward", c.band_reward);
+    v("ctrl_cost_weight", c.ctrl_cost_weight);
+    v("reset_noise", c.reset_noise);
+    v("velocity_clip", c.velocity_clip);
+    v("terminate_when_fallen", c.terminate_when_fallen);
+    v("healthy_height_low", c.healthy_height_low);
+    v("healthy_height_high", c.healthy_height_high);
+    v("healthy_angle", c.healthy_angle);
+    v("model_path", c.model_path);
+    v("obs_velocity_scale", c.obs_velocity_scale);
+  }
 };
 
 /// The planar walker with randomised physics and the sparse target-velocity reward. Copies are deep
@@ -302,6 +322,20 @@ struct WalkerRandParamsTasksConfig {
   double damping_base = 1.3;       ///< per dof
   double friction_base = 1.5;      ///< per friction entry (all 3 per geom, as the reference)
   WalkerRandParamsConfig env{};    ///< configuration of every environment make_environment() returns
+  /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+  template <class V, class Self>
+    requires std::same_as<std::remove_const_t<Self>, WalkerRandParamsTasksConfig>
+  friend void describe(V& v, Self& c) {
+    v("num_tasks", c.num_tasks);
+    v("num_train", c.num_train);
+    v("num_eval", c.num_eval);
+    v("log_scale_limit", c.log_scale_limit);
+    v("mass_base", c.mass_base);
+    v("inertia_base", c.inertia_base);
+    v("damping_base", c.damping_base);
+    v("friction_base", c.friction_base);
+    v("env", c.env);
+  }
 };
 
 /// The fixed, seeded Walker-Rand-Params task set. For each task in order: 8 mass exponents, 24
