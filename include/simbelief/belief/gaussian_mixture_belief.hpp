@@ -5,10 +5,12 @@
 /// distribution offset (paper eq. 9).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/nn/mlp.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace simbelief {
@@ -19,6 +21,15 @@ enum class OffsetMode {
   outside,  ///< mu_mix + delta_mu, log(v_mix + delta_var): the latest commented variant in the code
   inside,   ///< both components shifted (mu + delta_mu, v + delta_var) before moment matching
 };
+
+/// Names of the offset modes in configs (core/describe.hpp).
+constexpr std::array<EnumName<OffsetMode>, 3> enum_names(OffsetMode) {
+  return {{
+      EnumName<OffsetMode>{OffsetMode::none, "none"},
+      EnumName<OffsetMode>{OffsetMode::outside, "outside"},
+      EnumName<OffsetMode>{OffsetMode::inside, "inside"},
+  }};
+}
 
 /// The belief the agent conditions on: per latent dimension, the first two moments of the mixture
 /// w_r N(mu_r, v_r) + w_l N(mu_l, v_l),
@@ -42,6 +53,18 @@ class BasicGaussianMixtureBelief {
     double min_variance = 1e-6;    ///< floor of the mixture variance and of delta_var
     double min_log_variance = -20; ///< clamp of the fed log-variance
     double max_log_variance = 2;
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
+    template <class V, class Self>
+      requires std::same_as<std::remove_const_t<Self>, Config>
+    friend void describe(V& v, Self& c) {
+      v("weight_specific", c.weight_specific);
+      v("weight_latent", c.weight_latent);
+      v("offset", c.offset);
+      v("offset_hidden", c.offset_hidden);
+      v("min_variance", c.min_variance);
+      v("min_log_variance", c.min_log_variance);
+      v("max_log_variance", c.max_log_variance);
+    }
   };
 
   /// @param latent_dim K; @param hidden_dim the GRU width read by the offset network
