@@ -106,9 +106,8 @@ TEST_CASE("every Config's describe() names each of its fields once") {
   check_description<sb::VAE<sb::GRUd>::Config>("VAE<GRUd>::Config");
   check_description<sb::LatentDynamics<sb::MLP, sb::MLP, sb::BatchNormMLP>::Config>("LatentDynamics::Config");
   check_description<sb::GaussianMixtureBelief::Config>("GaussianMixtureBelief::Config");
-  // latent_network is left out on purpose (see its describe): config.json has never held it.
-  check_description<sb::BisimBeliefLearner<>::Config>("BisimBeliefLearner<>::Config", 1);
-  check_description<DoubleLearner::Config>("BisimBeliefLearner<double>::Config", 1);
+  check_description<sb::BisimBeliefLearner<>::Config>("BisimBeliefLearner<>::Config");
+  check_description<DoubleLearner::Config>("BisimBeliefLearner<double>::Config");
   check_description<sb::TanhGaussianPolicy<sb::MLP>::Config>("TanhGaussianPolicy<MLP>::Config");
   check_description<sb::TwinCritic<sb::MLP>::Config>("TwinCritic<MLP>::Config");
   check_description<sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>::Config>("SAC<...>::Config");

@@ -50,16 +50,16 @@ struct NameCounter {
   }
 };
 
-/// Checks that describe() names as many fields as T has (less `unlisted`), each once.
+/// Checks that describe() names as many fields as T has, each once.
 template <class T>
-void check_description(const char* type, std::size_t unlisted = 0) {
+void check_description(const char* type) {
   static_assert(std::is_aggregate_v<T>);
   const T value{};
   NameCounter counter;
   describe(counter, value);
   const std::set<std::string> unique(counter.names.begin(), counter.names.end());
   INFO(std::string(type));
-  CHECK(counter.names.size() + unlisted == field_count<T>());
+  CHECK(counter.names.size() == field_count<T>());
   CHECK(unique.size() == counter.names.size());
 }
 

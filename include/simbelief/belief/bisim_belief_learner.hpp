@@ -104,9 +104,8 @@ class BisimBeliefLearner {
     /// trains it by L_off. true repeats that work (and so the offset net's weights in checkpoints);
     /// false (default) skips it, which changes no other number and saves about 6% of an RL update.
     bool train_unused_offset = false;
-    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
-    /// latent_network is not listed (config.json has never held it): its `hidden` is latent_belief_hidden,
-    /// and listing it would add a key to every config.json (tests/io/test_config_describe.cpp).
+    /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp). In
+    /// latent_network, a `hidden` list is replaced by latent_belief_hidden when the network is built.
     template <class V, class Self>
       requires std::same_as<std::remove_const_t<Self>, Config>
     friend void describe(V& v, Self& c) {
@@ -114,6 +113,7 @@ class BisimBeliefLearner {
       v("dynamics", c.dynamics);
       v("belief", c.belief);
       v("latent_belief_hidden", c.latent_belief_hidden);
+      v("latent_network", c.latent_network);
       v("latent_logvar_min", c.latent_logvar_min);
       v("latent_logvar_max", c.latent_logvar_max);
       v("vae_optimizer", c.vae_optimizer);
