@@ -7,6 +7,7 @@
 #include <simbelief/core/checkpoint.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/serialization.hpp>
+#include <simbelief/io/config_json_writer.hpp>
 #include <simbelief/io/file.hpp>
 #include <simbelief/io/json_value.hpp>
 #include <simbelief/io/process.hpp>
@@ -67,7 +68,7 @@ class MetaRun {
   MetaRun(Tasks tasks, typename Trainer::Config trainer_config, MetaRunConfig config, std::string config_document = {})
       : config_(validated(std::move(config))),
         trainer_(std::move(tasks), std::move(trainer_config), config_.seed),
-        document_(config_document.empty() ? default_document(config_) : std::move(config_document)) {}
+        document_(config_document.empty() ? default_document() : std::move(config_document)) {}
 
   /// An out-of-distribution task set, evaluated beside the eval split (eval.csv split ood_<name>).
   void add_ood_tasks(std::string name, Tasks set) {
@@ -204,7 +205,10 @@ class MetaRun {
     return c;
   }
 
-  static std::string default_document(const MetaRunConfig& c) {
+  /// The examples' config.json layout: the run's settings, the task set's config and the trainer's
+  /// (each where its type has a description, core/describe.hpp).
+  std::string default_document() const {
+    const MetaRunConfig& c = config_;
     JsonValue j = JsonValue::object();
     j["format"] = "simbelief-config/1";
     JsonValue& run = j["run"];
@@ -214,6 +218,15 @@ class MetaRun {
     run["ablation"] = c.ablation;
     run["checkpoint_every"] = c.checkpoint_every;
     run["dump_beliefs"] = c.dump_beliefs;
+    const Tasks& tasks = trainer_.tasks();
+    if constexpr (requires { tasks.config(); }) {
+      using TasksConfig = std::remove_cvref_t<decltype(tasks.config())>;
+      if constexpr (Described<const TasksConfig, io::ConfigJsonWriter>)
+        j["tasks"]["task_set"] = io::config_json_value(tasks.config());
+    }
+    using TrainerConfig = typename Trainer::Config;
+    if constexpr (Described<const TrainerConfig, io::ConfigJsonWriter>)
+      j["trainer"] = io::config_json_value(trainer_.config());
     return j.dump(2) + "\n";
   }
 
