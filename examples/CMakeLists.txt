@@ -1,9 +1,11 @@
 # Each example is one program; simulator examples are added only when their option is ON.
 # The examples' JSON configs (examples/common/config_json.hpp) use nlohmann-json; the library does not.
 find_package(nlohmann_json 3 REQUIRED)
+# Their flags use CLI11 (examples/common/cli.hpp; header-only, Debian's libcli11-dev ships the config).
+find_package(CLI11 2 CONFIG REQUIRED)
 function(simbelief_add_example name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE simbelief::simbelief nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE simbelief::simbelief nlohmann_json::nlohmann_json CLI11::CLI11)
   simbelief_target_options(${name})
 endfunction()
 

@@ -6,6 +6,7 @@
 // family, its OOD task sets and the environment-specific part of the config (a struct with a
 // describe() overload, see config_json.hpp). See docs/workflow.md.
 #pragma once
+#include "cli.hpp"
 #include "config_json.hpp"
 
 #include <simbelief/export/policy_export.hpp>
@@ -98,25 +99,6 @@ struct Example {
   std::function<std::vector<double>(const typename Tasks::Task&)> task_parameters;
 };
 
-/// The flags that are not part of the config.
-struct Cli {
-  std::string out;
-  bool overwrite = false;
-  std::string config_file;
-  bool dump_config = false;
-  std::string resume;
-  std::string eval_only;
-  long episodes = -1;  ///< eval-only: episodes per meta-episode (-1: the trained N)
-  std::string export_policy;
-  long progress_every = 60;  ///< seconds between plain progress lines when stdout is not a terminal (0: every iteration)
-  // Config overrides given as flags (they replace the file's values).
-  std::optional<std::string> preset, ablation, products;
-  std::optional<std::uint64_t> seed;
-  std::optional<long> iterations, eval_every, threads, rl_updates, vae_updates, checkpoint_every;
-  bool dump_beliefs = false;
-  std::map<std::string, std::vector<std::string>> env_values;
-};
-
 inline fs::path checkpoint_path(const std::string& out) { return fs::path(out) / "checkpoints" / "latest.ckpt"; }
 
 /// A checkpoint file, or a run folder holding checkpoints/latest.ckpt.
@@ -124,119 +106,10 @@ inline fs::path resolve_checkpoint(const std::string& path) {
   return fs::is_directory(path) ? checkpoint_path(path) : fs::path(path);
 }
 
-[[noreturn]] inline void fail(const std::string& program, const std::string& message, const std::string& env_usage = "") {
-  std::cerr << program << ": " << message << "\n"
-            << "usage: " << program
-            << " [--preset NAME] [--seed S] [--iterations N] [--eval-every K] [--threads N]\n"
-               "       [--out DIR] [--overwrite] [--ablation none|latent-off|inverse-off|no-offset|offset-outside|offset-inside]\n"
-               "       [--config FILE] [--dump-config] [--dump-beliefs] [--checkpoint-every K] [--resume DIR]\n"
-               "       [--eval-only CHECKPOINT|RUN_DIR [--episodes K]] [--checkpoint-digest DIR] [--export-policy FILE]\n"
-               "       [--rl-updates N] [--vae-updates N]   (override the preset's updates per iteration)\n"
-               "       [--progress-every SECONDS]   (not a terminal: a plain progress line at most this often; default 60, 0: every iteration)\n"
-               "       [--products float32|bfloat16]   (precision of the RL updates' products; bfloat16 needs AVX512-BF16)\n";
-  if (!env_usage.empty()) std::cerr << "       " << env_usage << "\n";
-  std::exit(2);
-}
-
 /// An error that is not about the flags' syntax: the message only, exit status 2.
 [[noreturn]] inline void die(const std::string& program, const std::string& message) {
   std::cerr << program << ": " << message << "\n";
   std::exit(2);
-}
-
-inline long parse_long(const std::string& program, const std::string& flag, const std::string& v, long lo) {
-  try {
-    std::size_t used = 0;
-    const long x = std::stol(v, &used);
-    if (used != v.size() || x < lo) throw std::invalid_argument("range");
-    return x;
-  } catch (const std::exception&) {
-    fail(program, "invalid value '" + v + "' for " + flag + " (an integer >= " + std::to_string(lo) + ")");
-  }
-}
-
-/// A positive finite number (for environment flags).
-inline double parse_positive(const std::string& flag, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    const double r = std::stod(v, &used);
-    if (used == v.size() && r > 0 && std::isfinite(r)) return r;
-  } catch (const std::exception&) {
-  }
-  throw std::invalid_argument("invalid value '" + v + "' for " + flag + " (a positive number)");
-}
-
-template <class Ex>
-Cli parse_cli(int argc, char** argv, const Ex& ex) {
-  const std::string& program = ex.program;
-  Cli c;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--overwrite") { c.overwrite = true; continue; }
-    if (flag == "--dump-config") { c.dump_config = true; continue; }
-    if (flag == "--dump-beliefs") { c.dump_beliefs = true; continue; }
-    if (flag == "--help" || flag == "-h") fail(program, "help", ex.env_usage);
-    if (i + 1 >= argc) fail(program, "missing value after " + flag, ex.env_usage);
-    const std::string v = argv[++i];
-    if (flag == "--preset") {
-      bool ok = false;
-      std::string names;
-      for (const auto& [name, make] : ex.presets) {
-        ok = ok || name == v;
-        names += (names.empty() ? "" : ", ") + name;
-      }
-      if (!ok) fail(program, "invalid --preset '" + v + "' (" + names + ")");
-      c.preset = v;
-    } else if (flag == "--seed") c.seed = std::uint64_t(parse_long(program, flag, v, 0));
-    else if (flag == "--iterations") c.iterations = parse_long(program, flag, v, 1);
-    else if (flag == "--eval-every") c.eval_every = parse_long(program, flag, v, 1);
-    else if (flag == "--threads") {
-      c.threads = parse_long(program, flag, v, 1);
-      if (*c.threads > 256) fail(program, "invalid --threads " + v + " (1 to 256; results are the same for every count)");
-    } else if (flag == "--out") c.out = v;
-    else if (flag == "--ablation") {
-      bool ok = false;
-      for (const auto& k : ablations()) ok = ok || v == k;
-      if (!ok) fail(program, "invalid --ablation '" + v + "'");
-      c.ablation = v;
-    } else if (flag == "--products") {
-      if (v != "float32" && v != "bfloat16") fail(program, "invalid --products '" + v + "' (float32 or bfloat16)");
-      c.products = v;
-    } else if (flag == "--rl-updates") c.rl_updates = parse_long(program, flag, v, 0);
-    else if (flag == "--vae-updates") c.vae_updates = parse_long(program, flag, v, 0);
-    else if (flag == "--checkpoint-every") c.checkpoint_every = parse_long(program, flag, v, 1);
-    else if (flag == "--progress-every") c.progress_every = parse_long(program, flag, v, 0);
-    else if (flag == "--resume") c.resume = v;
-    else if (flag == "--config") c.config_file = v;
-    else if (flag == "--eval-only") c.eval_only = v;
-    else if (flag == "--episodes") c.episodes = parse_long(program, flag, v, 1);
-    else if (flag == "--export-policy") c.export_policy = v;
-    else if (flag == "--checkpoint-digest") {
-      // Prints a checksum of the training state in DIR's checkpoint (tests compare runs with it).
-      const fs::path ckpt = resolve_checkpoint(v);
-      try {
-        sb::CheckpointReader reader(ckpt);
-        std::uint64_t digest = sb::fnv1a64(std::string());
-        reader.read("trainer", [&](std::istream& is) {
-          std::vector<char> chunk(std::size_t(1) << 16);
-          while (is.read(chunk.data(), std::streamsize(chunk.size())) || is.gcount() > 0)
-            digest = sb::fnv1a64(chunk.data(), std::size_t(is.gcount()), digest);
-        });
-        std::printf("trainer %016llx\n", static_cast<unsigned long long>(digest));
-        std::exit(0);
-      } catch (const std::exception& e) {
-        fail(program, e.what());
-      }
-    } else if (std::find(ex.env_flags.begin(), ex.env_flags.end(), flag) != ex.env_flags.end()) {
-      c.env_values[flag].push_back(v);
-    } else {
-      fail(program, "unknown flag " + flag, ex.env_usage);
-    }
-  }
-  const int modes = int(!c.resume.empty()) + int(!c.eval_only.empty()) + int(!c.config_file.empty());
-  if (modes > 1) fail(program, "--resume, --eval-only and --config exclude each other (a checkpoint holds its config)");
-  if (c.episodes > 0 && c.eval_only.empty()) fail(program, "--episodes is for --eval-only");
-  return c;
 }
 
 /// The effective configuration of a run: what config.json holds.
