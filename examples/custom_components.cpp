@@ -10,6 +10,8 @@
 // Usage: custom_components [--iterations N] [--seed S] [--check]
 // With --check (the ctest `custom_components`) it first evaluates the untrained policy, trains, and
 // exits 1 unless the trained policy's eval success is above the untrained one's.
+#include "common/cli.hpp"
+
 #include <simbelief/simbelief.hpp>
 
 #include <algorithm>
@@ -198,24 +200,12 @@ Trainer::Config small_config(sb::Index iterations) {
 int main(int argc, char** argv) {
   long long iterations = 100, seed = 1;
   bool check = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--check") check = true;
-    else if ((flag == "--iterations" || flag == "--seed") && i + 1 < argc) {
-      char* end = nullptr;
-      const long long value = std::strtoll(argv[++i], &end, 10);
-      if (*end != '\0' || value < 0) {
-        std::fprintf(stderr, "custom_components: %s needs a non-negative integer, got '%s'\n", flag.c_str(), argv[i]);
-        return 2;
-      }
-      (flag == "--iterations" ? iterations : seed) = value;
-    } else {
-      std::fprintf(stderr,
-                   "custom_components: unknown or incomplete flag '%s' (flags: --iterations N, --seed S, --check)\n",
-                   flag.c_str());
-      return 2;
-    }
-  }
+  CLI::App app("A MetaTrainer over a Module, environment and task family of the user's own.", "custom_components");
+  example::prepare_app(app);
+  example::integer_flag(app, "--iterations", "N", "training iterations (default 100)", [&](long v) { iterations = v; }, 0);
+  example::integer_flag(app, "--seed", "S", "the seed (default 1)", [&](long v) { seed = v; }, 0);
+  example::switch_flag(app, "--check", "exit 1 unless the trained eval success beats the untrained", check);
+  example::parse_flags(app, argc, argv, "custom_components");
   try {
     sb::Rng rng(static_cast<std::uint64_t>(seed));
     LineReachTasks tasks(16, 8, 0.3, 0.7, rng);

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 // SAC on the dense, single-goal point robot: a small end-to-end demo of the RL core with progress
 // lines and a results file. Usage: sac_point_robot [--steps N] [--seed S] [--out DIR]
+#include "common/cli.hpp"
+
 #include <simbelief/simbelief.hpp>
 
 #include <chrono>
@@ -15,11 +17,6 @@ namespace sb = simbelief;
 using Agent = sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>;
 
 namespace {
-[[noreturn]] void usage(const std::string& problem) {
-  std::cerr << "sac_point_robot: " << problem << "\nusage: sac_point_robot [--steps N>=2000] [--seed S] [--out DIR]\n";
-  std::exit(2);
-}
-
 double evaluate(Agent& agent, sb::PointRobot env, const Eigen::Vector2d& goal, sb::Rng& rng, int episodes) {
   double total = 0;
   Eigen::VectorXf obs(2);
@@ -40,20 +37,12 @@ double evaluate(Agent& agent, sb::PointRobot env, const Eigen::Vector2d& goal, s
 int main(int argc, char** argv) {
   long steps = 12000, seed = 1;
   std::string out = "results/sac_point_robot";
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (i + 1 >= argc) usage("missing value after " + flag);
-    const std::string value = argv[++i];
-    try {
-      if (flag == "--steps") steps = std::stol(value);
-      else if (flag == "--seed") seed = std::stol(value);
-      else if (flag == "--out") out = value;
-      else usage("unknown flag " + flag);
-    } catch (const std::logic_error&) {
-      usage("invalid value '" + value + "' for " + flag);
-    }
-  }
-  if (steps < 2000) usage("--steps must be >= 2000, got " + std::to_string(steps));
+  CLI::App app("SAC on the dense, single-goal point robot.", "sac_point_robot");
+  example::prepare_app(app);
+  example::integer_flag(app, "--steps", "N", "environment steps (default 12000)", [&](long v) { steps = v; }, 2000);
+  example::integer_flag(app, "--seed", "S", "the seed (default 1)", [&](long v) { seed = v; }, 0);
+  example::path_flag(app, "--out", "DIR", "folder of progress.csv (default " + out + ")", out);
+  example::parse_flags(app, argc, argv, "sac_point_robot");
   std::filesystem::create_directories(out);
 
   sb::Rng rng(static_cast<std::uint64_t>(seed));

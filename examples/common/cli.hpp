@@ -26,7 +26,7 @@ namespace example {
 namespace sb = simbelief;
 namespace fs = std::filesystem;
 
-// Defined in meta_run.hpp; declared here because parse_cli checks --ablation and --checkpoint-digest.
+// Defined in meta_run.hpp (parse_cli, a template, uses them; the smaller examples do not).
 inline const std::vector<std::string>& ablations();
 inline fs::path resolve_checkpoint(const std::string& path);
 
@@ -181,9 +181,9 @@ inline void parse_flags(CLI::App& app, int argc, char** argv, const std::string&
 }
 
 /// --checkpoint-digest: a checksum of the training state in a checkpoint (tests compare runs with it).
-[[noreturn]] inline void print_checkpoint_digest(const std::string& program, const std::string& path) {
+[[noreturn]] inline void print_checkpoint_digest(const std::string& program, const fs::path& checkpoint) {
   try {
-    sb::CheckpointReader reader(resolve_checkpoint(path));
+    sb::CheckpointReader reader(checkpoint);
     std::uint64_t digest = sb::fnv1a64(std::string());
     reader.read("trainer", [&](std::istream& is) {
       std::vector<char> chunk(std::size_t(1) << 16);
@@ -256,7 +256,7 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
     if (dynamic_cast<const CLI::RequiresError*>(&e)) return "--episodes is for --eval-only";
     return "";
   });
-  if (!digest.empty()) print_checkpoint_digest(program, digest);
+  if (!digest.empty()) print_checkpoint_digest(program, resolve_checkpoint(digest));
   return c;
 }
 
