@@ -164,5 +164,31 @@ expect_error "export: an existing header is not overwritten" "exists; choose ano
 expect_error "--episodes needs --eval-only" "--episodes is for --eval-only" "$bin" --episodes 3
 expect_error "resume keeps its config" "only --threads, --checkpoint-every and --progress-every" "$bin" --resume "$dir/a" --seed 3
 
+# Bad flags (CLI11, examples/common/cli.hpp): exit status 2 and a message naming the flag and the
+# value; --help exits 0.
+expect_flag_error() {  # expected text, flags... (after --dump-config: an accepted one writes nothing)
+  local text="$1" rc=0
+  shift
+  "$bin" --dump-config "$@" > "$dir/err.log" 2>&1 || rc=$?
+  if [ "$rc" = 2 ] && grep -qF -- "$text" "$dir/err.log"; then echo "ok: refused: $*"; else
+    echo "FAIL: $* (exit $rc, expected 2 and '$text' in:)"; cat "$dir/err.log"; fails=$((fails + 1)); fi
+}
+expect_flag_error "invalid value 'abc' for --seed (an integer >= 0)" --seed abc
+expect_flag_error "invalid value '+5' for --seed (an integer >= 0)" --seed +5
+expect_flag_error "invalid value '0' for --iterations (an integer >= 1)" --iterations 0
+expect_flag_error "invalid value '-2' for --rl-updates (an integer >= 0)" --rl-updates -2
+expect_flag_error "invalid value '257' for --threads (an integer from 1 to 256" --threads 257
+expect_flag_error "invalid value 'slow' for --preset (one of fast, reference)" --preset slow
+expect_flag_error "invalid value 'sideways' for --ablation (one of none, latent-off," --ablation sideways
+expect_flag_error "invalid value 'fp16' for --products (one of float32, bfloat16)" --products fp16
+expect_flag_error "invalid value '' for --out (a non-empty path)" --out ""
+expect_flag_error "invalid value '-1' for --ood-radius (a positive number)" --ood-radius -1
+expect_flag_error "--seed given 2 times (it is not repeatable)" --seed 1 --seed 2
+expect_flag_error "unknown flag --bogus" --bogus 3
+expect_flag_error "unexpected argument 'stray'" stray
+expect_flag_error "missing value after --eval-every" --eval-every
+expect_flag_error "--resume, --eval-only and --config exclude each other" --eval-only "$dir/a" --config "$dir/a/config.json"
+check "--help: CLI11's help, exit 0" '"$bin" --help > "$dir/help.log" && grep -q "^Usage: " "$dir/help.log" && grep -q -- "--ood-radius" "$dir/help.log"'
+
 echo "$fails failed"
 [ "$fails" -eq 0 ]
