@@ -4,12 +4,14 @@
 // `cheetah_vel_sparse` / `walker_rand_params` build from the same --seed (default task configs).
 //   mujoco_random_baseline --seed 1 [--velocity-range LO HI]... [--repeats R]
 // Built only with -DSIMBELIEF_WITH_MUJOCO=ON.
+#include "common/cli.hpp"
+
 #include <simbelief/adapters/mujoco/mujoco.hpp>
 #include <simbelief/env/bamdp_wrapper.hpp>
 
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -49,18 +51,27 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   int repeats = 3;
   std::vector<std::pair<double, double>> ranges;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--velocity-range") && i + 2 < argc) {
-      const double lo = std::atof(argv[i + 1]), hi = std::atof(argv[i + 2]);
-      ranges.emplace_back(lo, hi);
-      i += 2;
-    } else {
-      std::fprintf(stderr, "usage: %s [--seed S] [--repeats R] [--velocity-range LO HI]...\n", argv[0]);
-      return 2;
-    }
-  }
+  CLI::App app("Random-policy and zero-action baselines of cheetah_vel_sparse and walker_rand_params.",
+               "mujoco_random_baseline");
+  example::prepare_app(app);
+  example::integer_flag(app, "--seed", "S", "the seed of the task sets (default 1)", [&](long v) { seed = std::uint64_t(v); }, 0);
+  example::integer_flag(app, "--repeats", "R", "meta-episodes per task and policy (default 3)", [&](long v) { repeats = int(v); },
+                        1, std::numeric_limits<int>::max());
+  app.add_option_function<std::vector<std::string>>(
+         "--velocity-range",
+         [&](const std::vector<std::string>& v) {
+           const std::string flag = "--velocity-range";
+           for (std::size_t i = 0; i + 1 < v.size(); i += 2) {
+             const double lo = example::parse_finite(flag, v[i]), hi = example::parse_finite(flag, v[i + 1]);
+             if (!(hi >= lo)) throw example::FlagError(example::invalid_value(flag, v[i] + " " + v[i + 1], "LO <= HI"));
+             ranges.emplace_back(lo, hi);
+           }
+         },
+         "also an OOD Cheetah-Vel-Sparse task set with target velocities in [LO, HI) (repeatable)")
+      ->type_size(2)
+      ->allow_extra_args(false)
+      ->type_name("LO HI");
+  example::parse_flags(app, argc, argv, "mujoco_random_baseline");
   sb::Rng rng(seed ^ 0x5eedULL);
   {
     sb::Rng task_rng(seed);
