@@ -270,16 +270,25 @@ int run(int argc, char** argv, const Spec& spec, const std::string& backend) {
   using TrainerConfig = typename sb::MetaTrainer<Tasks>::Config;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--baselines") == 0) {
+      // Its own few flags (CLI11, like the driver's): the seed, the backend (already chosen) and --z-remap.
       std::uint64_t seed = 1;
-      for (int j = 1; j + 1 < argc; ++j) {
-        if (std::strcmp(argv[j], "--seed") == 0) seed = std::strtoull(argv[j + 1], nullptr, 10);
-      }
       typename Tasks::Config config{};
+      bool baselines = false;
+      CLI::App app(spec.program + " --baselines: the random, zero-action and scripted policies' success on the "
+                   "seed's eval tasks",
+                   spec.program);
+      example::prepare_app(app);
+      example::switch_flag(app, "--baselines", "print the baselines (one JSON line) and exit", baselines);
+      example::integer_flag(app, "--seed", "S", "the seed of the task set (default 1)",
+                            [&seed](long v) { seed = std::uint64_t(v); }, 0);
+      example::value_flag(app, "--backend", example::joined(spec.backends, "|"), "the backend (default " +
+                          spec.default_backend + ")", [](const std::string&) {});
       if constexpr (requires { config.env.z_remap; }) {
-        for (int j = 1; j + 1 < argc; ++j) {
-          if (std::strcmp(argv[j], "--z-remap") == 0) config.env.z_remap = std::strcmp(argv[j + 1], "off") != 0;
-        }
+        example::value_flag(app, "--z-remap", "on|off", "the z remap of the action (default on)", [&config](const std::string& v) {
+          config.env.z_remap = example::one_of("--z-remap", v, {"on", "off"}) == "on";
+        });
       }
+      example::parse_flags(app, argc, argv, spec.program);
       return print_baselines<Tasks>(spec, backend, seed, config);
     }
   }
