@@ -151,14 +151,13 @@ inline void prepare_app(CLI::App& app) {
 /// flag (and the value) and exits 2. `reword`, when given, may word a CLI11 error for the program
 /// (empty: the default message).
 inline void parse_flags(CLI::App& app, int argc, char** argv, const std::string& program,
-                        const std::function<std::string(const CLI::ParseError&)>& reword = {},
-                        const std::string& env_usage = "") {
+                        const std::function<std::string(const CLI::ParseError&)>& reword = {}) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     std::exit(app.exit(e));
   } catch (const FlagError& e) {
-    fail(program, e.what(), env_usage);
+    fail(program, e.what());
   } catch (const CLI::ParseError& e) {
     std::string message = reword ? reword(e) : "";
     if (message.empty()) {
@@ -166,17 +165,18 @@ inline void parse_flags(CLI::App& app, int argc, char** argv, const std::string&
       // CLI11's count errors start with the option's name: say which of the two it is.
       if (dynamic_cast<const CLI::ArgumentMismatch*>(&e)) {
         const CLI::Option* opt = app.get_option_no_throw(message.substr(0, message.find(':')));
-        if (opt && opt->count() > 1) message = opt->get_name() + " given " + std::to_string(opt->count()) + " times (it is not repeatable)";
+        if (opt && opt->count() > 1 && opt->get_items_expected_max() <= 1)  // a switch or a one-value flag
+          message = opt->get_name() + " given " + std::to_string(opt->count()) + " times (it is not repeatable)";
         else if (opt) message = "missing value after " + opt->get_name();
       }
     }
-    fail(program, message, env_usage);
+    fail(program, message);
   }
   const std::vector<std::string> rest = app.remaining();
   if (!rest.empty()) {
     const std::string& a = rest.front();
-    if (a.size() > 1 && a[0] == '-') fail(program, "unknown flag " + a.substr(0, a.find('=')), env_usage);
-    fail(program, "unexpected argument '" + a + "' (every value follows its flag)", env_usage);
+    if (a.size() > 1 && a[0] == '-') fail(program, "unknown flag " + a.substr(0, a.find('=')));
+    fail(program, "unexpected argument '" + a + "' (every value follows its flag)");
   }
 }
 
