@@ -65,10 +65,18 @@ class MetaRun {
   /// Builds (and so validates) the trainer. `config_document` is written to config.json and into
   /// every checkpoint; resume() refuses a checkpoint whose document differs. Empty: a document with
   /// the run's settings only.
-  MetaRun(Tasks tasks, typename Trainer::Config trainer_config, MetaRunConfig config, std::string config_document = {})
+  MetaRun(Tasks tasks, typename Trainer::Config trainer_config, MetaRunConfig config, std::string config_document)
       : config_(validated(std::move(config))),
         trainer_(std::move(tasks), std::move(trainer_config), config_.seed),
-        document_(config_document.empty() ? default_document() : std::move(config_document)) {}
+        document_(config_document.empty() ? run_document().dump(2) + "\n" : std::move(config_document)) {}
+
+  /// As above with the examples' config.json layout: the run's settings, the task set's config and
+  /// the trainer's, through their descriptions (core/describe.hpp). Every config in the
+  /// composition needs a describe(); pass a document of your own otherwise.
+  MetaRun(Tasks tasks, typename Trainer::Config trainer_config, MetaRunConfig config)
+      : MetaRun(std::move(tasks), std::move(trainer_config), std::move(config), std::string()) {
+    document_ = described_document();
+  }
 
   /// An out-of-distribution task set, evaluated beside the eval split (eval.csv split ood_<name>).
   void add_ood_tasks(std::string name, Tasks set) {
@@ -205,9 +213,7 @@ class MetaRun {
     return c;
   }
 
-  /// The examples' config.json layout: the run's settings, the task set's config and the trainer's
-  /// (each where its type has a description, core/describe.hpp).
-  std::string default_document() const {
+  JsonValue run_document() const {
     const MetaRunConfig& c = config_;
     JsonValue j = JsonValue::object();
     j["format"] = "simbelief-config/1";
@@ -218,15 +224,14 @@ class MetaRun {
     run["ablation"] = c.ablation;
     run["checkpoint_every"] = c.checkpoint_every;
     run["dump_beliefs"] = c.dump_beliefs;
+    return j;
+  }
+
+  std::string described_document() const {
+    JsonValue j = run_document();
     const Tasks& tasks = trainer_.tasks();
-    if constexpr (requires { tasks.config(); }) {
-      using TasksConfig = std::remove_cvref_t<decltype(tasks.config())>;
-      if constexpr (Described<const TasksConfig, io::ConfigJsonWriter>)
-        j["tasks"]["task_set"] = io::config_json_value(tasks.config());
-    }
-    using TrainerConfig = typename Trainer::Config;
-    if constexpr (Described<const TrainerConfig, io::ConfigJsonWriter>)
-      j["trainer"] = io::config_json_value(trainer_.config());
+    if constexpr (requires { tasks.config(); }) j["tasks"]["task_set"] = io::config_json_value(tasks.config());
+    j["trainer"] = io::config_json_value(trainer_.config());
     return j.dump(2) + "\n";
   }
 
