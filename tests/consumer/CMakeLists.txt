@@ -9,6 +9,7 @@ else()
 endif()
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE simbelief::simbelief)
-# The README's user program (examples/user_program.cpp), built against the same package; CI runs it.
+# The README's user program (examples/user_program.cpp), built against the same package; CI runs it
+# (configure with -DCMAKE_BUILD_TYPE=Release: unoptimised Eigen code trains about 50 times slower).
 add_executable(user_program ${CMAKE_CURRENT_SOURCE_DIR}/../../examples/user_program.cpp)
 target_link_libraries(user_program PRIVATE simbelief::simbelief)
