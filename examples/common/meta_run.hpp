@@ -97,11 +97,11 @@ struct Example {
   std::function<std::vector<double>(const typename Tasks::Task&)> task_parameters;
 };
 
-inline fs::path checkpoint_path(const std::string& out) { return fs::path(out) / "checkpoints" / "latest.ckpt"; }
+using sb::run_checkpoint_path;
 
 /// A checkpoint file, or a run folder holding checkpoints/latest.ckpt.
 inline fs::path resolve_checkpoint(const std::string& path) {
-  return fs::is_directory(path) ? checkpoint_path(path) : fs::path(path);
+  return fs::is_directory(path) ? run_checkpoint_path(path) : fs::path(path);
 }
 
 /// An error that is not about the flags' syntax: the message only, exit status 2.
@@ -238,7 +238,7 @@ int main(int argc, char** argv, const Ex& ex) {
   fs::path ckpt;
   const bool resume = !cli.resume.empty(), eval_only = !cli.eval_only.empty();
   if (resume || eval_only) {
-    ckpt = resume ? checkpoint_path(cli.resume) : resolve_checkpoint(cli.eval_only);
+    ckpt = resume ? run_checkpoint_path(cli.resume) : resolve_checkpoint(cli.eval_only);
     try {
       sb::CheckpointReader reader(ckpt);
       if (!reader.contains("config")) throw std::runtime_error("it has no config section (written by an older version)");

@@ -230,7 +230,7 @@ inline std::string backend_from_args(int argc, char** argv, const std::string& f
     const std::string flag = argv[i];
     if (flag == "--backend") return argv[i + 1];
     if (flag == "--config") config_file = argv[i + 1];
-    if (flag == "--resume") checkpoint = example::checkpoint_path(argv[i + 1]).string();
+    if (flag == "--resume") checkpoint = example::run_checkpoint_path(argv[i + 1]).string();
     if (flag == "--eval-only") checkpoint = example::resolve_checkpoint(argv[i + 1]).string();
   }
   try {

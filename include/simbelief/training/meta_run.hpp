@@ -29,6 +29,11 @@
 
 namespace simbelief {
 
+/// Where a run folder keeps its checkpoint.
+inline std::filesystem::path run_checkpoint_path(const std::filesystem::path& out) {
+  return out / "checkpoints" / "latest.ckpt";
+}
+
 /// What a run does around its trainer. Invalid values throw ConfigError naming the field.
 struct MetaRunConfig {
   std::filesystem::path out = "results/run";  ///< the run folder (created)
@@ -91,9 +96,7 @@ class MetaRun {
   Trainer& trainer() noexcept { return trainer_; }
   const MetaRunConfig& config() const noexcept { return config_; }
   const std::string& config_document() const noexcept { return document_; }
-  static std::filesystem::path checkpoint_path(const std::filesystem::path& out) {
-    return out / "checkpoints" / "latest.ckpt";
-  }
+  static std::filesystem::path checkpoint_path(const std::filesystem::path& out) { return run_checkpoint_path(out); }
 
   /// A fresh run: refuses a non-empty folder unless `overwrite` (which then removes the earlier
   /// run's outputs, checkpoints and dumps), then trains to the end.
