@@ -75,8 +75,8 @@ static void BM_LayerProduct(benchmark::State& state) {
   const int product = int(state.range(3));
   const bool eigen = state.range(4) == 1;
   // peer 2: our kernel on bfloat16 operands (ProductPrecision::bfloat16)
-  const sb::detail::ProductPrecisionScope precision(state.range(4) == 2 ? sb::ProductPrecision::bfloat16
-                                                                          : sb::ProductPrecision::float32);
+  const sb::ProductPrecision precision =
+      state.range(4) == 2 ? sb::ProductPrecision::bfloat16 : sb::ProductPrecision::float32;
   sb::Rng rng(2);
   sb::Matrix<float> w(out, in), x(in, rows), dz(out, rows);
   sb::fill_standard_normal(w, rng);
@@ -87,15 +87,15 @@ static void BM_LayerProduct(benchmark::State& state) {
   for (auto _ : state) {
     if (product == 0) {
       if (eigen) y.noalias() += w * x;
-      else sb::detail::gemm_accumulate(y, w, x);
+      else sb::detail::gemm_accumulate(y, w, x, precision);
       benchmark::DoNotOptimize(y.data());
     } else if (product == 1) {
       if (eigen) dw.noalias() += dz * x.transpose();
-      else sb::detail::gemm_accumulate(dw, dz, x.transpose());
+      else sb::detail::gemm_accumulate(dw, dz, x.transpose(), precision);
       benchmark::DoNotOptimize(dw.data());
     } else {
       if (eigen) dx.noalias() = w.transpose() * dz;
-      else sb::detail::gemm_assign(dx, w.transpose(), dz);
+      else sb::detail::gemm_assign(dx, w.transpose(), dz, precision);
       benchmark::DoNotOptimize(dx.data());
     }
     benchmark::ClobberMemory();

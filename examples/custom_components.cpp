@@ -46,7 +46,8 @@ struct TanhSkip {
     fill(skip(params_.data()), out_ * in_, 0.1 / std::sqrt(double(in_)));
   }
 
-  const sb::Matrix<float>& forward(sb::ConstMatrixRef<float> x) {
+  // Products here are plain Eigen on this thread, so the caller's Compute (lane, precision) is unused.
+  const sb::Matrix<float>& forward(sb::ConstMatrixRef<float> x, const sb::Compute& = {}) {
     x_ = x;
     h_.noalias() = map(w1(params_.data()), width_, in_) * x;
     h_.colwise() += map(b1(params_.data()), width_, 1).col(0);
@@ -58,7 +59,7 @@ struct TanhSkip {
   }
 
   // dL/dy -> dL/dx; accumulates dL/dtheta.
-  const sb::Matrix<float>& backward(sb::ConstMatrixRef<float> dy) {
+  const sb::Matrix<float>& backward(sb::ConstMatrixRef<float> dy, const sb::Compute& = {}) {
     float* g = grads_.data();
     map(w2(g), out_, width_).noalias() += dy * h_.transpose();
     map(b2(g), out_, 1).col(0) += dy.rowwise().sum();

@@ -7,6 +7,7 @@
 
 #include <simbelief/core/batch.hpp>
 #include <simbelief/core/checkpoint.hpp>
+#include <simbelief/core/compute.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>

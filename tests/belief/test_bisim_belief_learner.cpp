@@ -4,6 +4,7 @@
 // trained by the critic loss.
 #include <doctest/doctest.h>
 #include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/core/execution_context.hpp>
 #include <simbelief/rl/sac.hpp>
 #include <simbelief/rl/tanh_gaussian_policy.hpp>
 #include <simbelief/rl/twin_critic.hpp>
@@ -184,8 +185,8 @@ TEST_CASE("offset network with offset none: L_off is skipped unless train_unused
 }
 
 TEST_CASE("latent learner: a side job beside L_dyn on a second lane changes no bit and runs once") {
-  // Two identical learners; one runs latent_update with a lane bound (the side job and the
-  // bisimulation targets may run on the second core), the other with none (side job first).
+  // Two identical learners; one runs latent_update with a Compute that has a lane (the side job and
+  // the bisimulation targets may run on the second core), the other with none (side job first).
   auto run = [](bool with_lane, bool latent_belief, int& side_runs) {
     sb::Rng rng(11);
     auto config = small_config<float>();
@@ -194,19 +195,28 @@ TEST_CASE("latent learner: a side job beside L_dyn on a second lane changes no b
     const sb::Batch<float> batch = random_rows<float>(learner.layout(), 2, 4096, rng);  // large enough to cut products
     sb::Matrix<float> x, x_next;
     sb::Vector<float> side_out;
-    sb::detail::WorkerLane lane;
-    sb::detail::LaneScope scope(with_lane ? &lane : nullptr);
+    sb::ExecutionContext context({.threads = with_lane ? 2 : 1});
+    const sb::Compute compute = context.compute();
+    bool side_had_lane = false;
     for (int update = 0; update < 2; ++update) {
-      learner.build_agent_inputs(batch, x, x_next);
+      learner.build_agent_inputs(batch, x, x_next, compute);
       sb::Rng latent_rng(rng());
       sb::test::AllocationScope allocations;
-      const sb::LatentStats s = learner.latent_update(batch, 2, 2048, latent_rng, [&] {
-        ++side_runs;
-        side_out.noalias() = x.rowwise().sum();  // reads the shared inputs, writes its own state
-      });
+      const sb::LatentStats s = learner.latent_update(
+          batch, 2, 2048, latent_rng,
+          [&](const sb::Compute& side_compute) {
+            side_had_lane = side_had_lane || side_compute.has_lane();  // it may run on the lane: nothing nests
+            ++side_runs;
+            side_out.noalias() = x.rowwise().sum();  // reads the shared inputs, writes its own state
+          },
+          compute);
       if (update == 1) CHECK(allocations.count() == 0);  // this thread's share allocates nothing after warm-up
       CHECK(s.finite);
     }
+    // Beside L_dyn the side job is given the Compute without the lane (it may be on the lane); with
+    // the latent belief off there is nothing to run beside, and it gets the caller's own.
+    if (latent_belief) CHECK_FALSE(side_had_lane);
+    else CHECK(side_had_lane == with_lane);
     std::vector<sb::Vector<float>> state{learner.latent_network().parameters(), side_out};
     for (std::size_t i = 0; i < learner.dynamics().num_parameter_blocks(); ++i)
       state.push_back(learner.dynamics().parameters(i));

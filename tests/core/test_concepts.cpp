@@ -37,8 +37,8 @@ struct MinimalModule {
   using Scalar = double;
   struct Config {};
   MinimalModule(sb::Index, sb::Index, Config, sb::Rng&) {}
-  const sb::Matrix<double>& forward(sb::ConstMatrixRef<double>) { return y; }
-  const sb::Matrix<double>& backward(sb::ConstMatrixRef<double>) { return y; }
+  const sb::Matrix<double>& forward(sb::ConstMatrixRef<double>, const sb::Compute& = {}) { return y; }
+  const sb::Matrix<double>& backward(sb::ConstMatrixRef<double>, const sb::Compute& = {}) { return y; }
   void zero_grad() {}
   sb::Index input_dim() const { return 1; }
   sb::Index output_dim() const { return 1; }
@@ -46,6 +46,19 @@ struct MinimalModule {
   sb::Vector<double>& gradients() { return p; }
   sb::Matrix<double> y;
   sb::Vector<double> p;
+};
+// The same without the Compute argument: the trainer could not hand it its lane and precision.
+struct NoComputeArgument {
+  using Scalar = double;
+  struct Config {};
+  NoComputeArgument(sb::Index, sb::Index, Config, sb::Rng&) {}
+  const sb::Matrix<double>& forward(sb::ConstMatrixRef<double>);
+  const sb::Matrix<double>& backward(sb::ConstMatrixRef<double>);
+  void zero_grad();
+  sb::Index input_dim() const;
+  sb::Index output_dim() const;
+  sb::Vector<double>& parameters();
+  sb::Vector<double>& gradients();
 };
 
 }  // namespace core_test
@@ -57,6 +70,7 @@ TEST_CASE("concepts: library types model their concepts, others do not") {
   static_assert(sb::Module<MinimalModule>);
   static_assert(!sb::Module<NotAModule>);
   static_assert(!sb::Module<MissingBackward>);
+  static_assert(!sb::Module<NoComputeArgument>);
   static_assert(!sb::Module<int>);
   static_assert(!sb::RecurrentModule<sb::MLP>);
   static_assert(sb::RecurrentModule<sb::GRU> && sb::RecurrentModule<sb::GRUd>);

@@ -23,7 +23,7 @@ TEST_CASE("dense_forward / dense_backward_input: the fused bias, ReLU and deriva
   int checked = 0;
   for (const sb::ProductPrecision precision : precisions) {
   CAPTURE(int(precision));
-  const sb::detail::ProductPrecisionScope scope(precision);
+  const sb::Compute compute = sb::detail::ComputeAccess::make(nullptr, precision);
   sb::Rng rng(33);
   for (sb::Index m : {5, 16, 37, 64})
     for (sb::Index k : {3, 128, 300})
@@ -49,9 +49,9 @@ TEST_CASE("dense_forward / dense_backward_input: the fused bias, ReLU and deriva
                                    sb::Activation::tanh}) {
           CAPTURE(sb::activation_name(act));
           sb::Matrix<float> fused, separate(m, n);
-          sb::detail::dense_forward<float>(wm, b.data(), x, act, fused);
+          sb::detail::dense_forward<float>(wm, b.data(), x, act, fused, compute);
           separate.colwise() = b;
-          sb::detail::gemm_accumulate(separate, wm, x);
+          sb::detail::gemm_accumulate(separate, wm, x, precision);
           Eigen::ArrayWrapper<sb::Matrix<float>> sa(separate);
           sb::apply_activation(act, sa);
           CHECK(std::memcmp(fused.data(), separate.data(), sizeof(float) * std::size_t(m * n)) == 0);
@@ -60,16 +60,16 @@ TEST_CASE("dense_forward / dense_backward_input: the fused bias, ReLU and deriva
           CAPTURE(sb::activation_name(act));
           sb::Matrix<float> gated = sb::Matrix<float>::Constant(k, n, std::numeric_limits<float>::quiet_NaN()),
                             plain(k, n);
-          CHECK(sb::detail::dense_backward_input<float>(wt, dz, gated, &below, act));
-          sb::detail::gemm_assign(plain, wt.transpose(), dz);
+          CHECK(sb::detail::dense_backward_input<float>(wt, dz, gated, compute, &below, act));
+          sb::detail::gemm_assign(plain, wt.transpose(), dz, precision);
           Eigen::ArrayWrapper<sb::Matrix<float>> pa(plain);
           sb::multiply_activation_derivative(act, pa, below.array());
           CHECK(std::memcmp(gated.data(), plain.data(), sizeof(float) * std::size_t(k * n)) == 0);
         }
         sb::Matrix<float> ungated;  // tanh is not fused: plain product, the caller multiplies
-        CHECK_FALSE(sb::detail::dense_backward_input<float>(wt, dz, ungated, &below, sb::Activation::tanh));
+        CHECK_FALSE(sb::detail::dense_backward_input<float>(wt, dz, ungated, compute, &below, sb::Activation::tanh));
         sb::Matrix<float> plain(k, n);
-        sb::detail::gemm_assign(plain, wt.transpose(), dz);
+        sb::detail::gemm_assign(plain, wt.transpose(), dz, precision);
         CHECK(ungated == plain);
         ++checked;
       }

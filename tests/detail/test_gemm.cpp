@@ -40,16 +40,17 @@ TEST_CASE("gemm_accumulate: float products of every operand layout against doubl
         const double tolerance = 1e-5 * double(k + 1) * (1.0 + exact.cwiseAbs().maxCoeff());
         // Plain, transposed-A (packed), transposed-B (row-major broadcasts) and blocks of bigger matrices.
         sb::Matrix<float> plain = c0, lhs_t = c0, rhs_t = c0, blocks = c0;
-        sb::detail::gemm_accumulate(plain, a, b);
-        sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b);
-        sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose());
+        sb::detail::gemm_accumulate(plain, a, b, sb::ProductPrecision::float32);
+        sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b, sb::ProductPrecision::float32);
+        sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose(), sb::ProductPrecision::float32);
         sb::Matrix<float> big_a = sb::Matrix<float>::Zero(m + 5, k + 3), big_b = sb::Matrix<float>::Zero(k + 2, n + 4),
                           big_c = sb::Matrix<float>::Zero(m + 6, n + 1);
         big_a.block(2, 1, m, k) = a;
         big_b.block(1, 3, k, n) = b;
         big_c.block(3, 1, m, n) = c0;
         auto c_block = big_c.block(3, 1, m, n);
-        sb::detail::gemm_accumulate(c_block, big_a.block(2, 1, m, k), big_b.block(1, 3, k, n));
+        sb::detail::gemm_accumulate(c_block, big_a.block(2, 1, m, k), big_b.block(1, 3, k, n),
+                                    sb::ProductPrecision::float32);
         blocks = c_block;
         CHECK((plain.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
         CHECK((lhs_t.cast<double>() - exact).cwiseAbs().maxCoeff() <= tolerance);
@@ -65,7 +66,7 @@ TEST_CASE("gemm_accumulate: float products of every operand layout against doubl
           CHECK(blocks == plain);
           for (sb::Index j = 0; j < n; ++j) {
             sb::Vector<float> column = c0.col(j);
-            sb::detail::gemm_accumulate(column, a, b.col(j));
+            sb::detail::gemm_accumulate(column, a, b.col(j), sb::ProductPrecision::float32);
             CHECK(column == plain.col(j));
           }
         }
@@ -74,8 +75,8 @@ TEST_CASE("gemm_accumulate: float products of every operand layout against doubl
         // whatever the destination held before.
         sb::Matrix<float> assigned = sb::Matrix<float>::Constant(m, n, std::numeric_limits<float>::quiet_NaN());
         sb::Matrix<float> zero_plus = sb::Matrix<float>::Zero(m, n);
-        sb::detail::gemm_assign(assigned, a, b);
-        sb::detail::gemm_accumulate(zero_plus, a, b);
+        sb::detail::gemm_assign(assigned, a, b, sb::ProductPrecision::float32);
+        sb::detail::gemm_accumulate(zero_plus, a, b, sb::ProductPrecision::float32);
         CHECK(std::memcmp(assigned.data(), zero_plus.data(), sizeof(float) * std::size_t(m * n)) == 0);
         ++checked;
       }
@@ -99,7 +100,7 @@ TEST_CASE("gemm_accumulate: the same bits whatever cache sizes Eigen assumes") {
         for (std::ptrdiff_t l3_size : {std::ptrdiff_t(8) << 20, std::ptrdiff_t(64) << 20}) {
           Eigen::setCpuCacheSizes(l1_size, l2_size, l3_size);
           M c = M::Zero(a.rows(), b.cols());
-          sb::detail::gemm_accumulate(c, a, b);
+          sb::detail::gemm_accumulate(c, a, b, sb::ProductPrecision::float32);
           results.push_back(c);
         }
     Eigen::setCpuCacheSizes(l1, l2, l3);
@@ -172,13 +173,12 @@ TEST_CASE("gemm_accumulate with bfloat16 products: bfloat16 operands summed in f
         const Eigen::MatrixXd exact = c0.cast<double>() + ar * br;
         const Eigen::MatrixXd bound = c0.cast<double>().cwiseAbs() + ar.cwiseAbs() * br.cwiseAbs();
         sb::Matrix<float> plain = c0, lhs_t = c0, rhs_t = c0, both_t = c0, fp32 = c0;
-        sb::detail::gemm_accumulate(fp32, a, b);
+        sb::detail::gemm_accumulate(fp32, a, b, sb::ProductPrecision::float32);
         {
-          const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
-          sb::detail::gemm_accumulate(plain, a, b);
-          sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b);
-          sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose());
-          sb::detail::gemm_accumulate(both_t, a_t.transpose(), b_t.transpose());
+          sb::detail::gemm_accumulate(plain, a, b, sb::ProductPrecision::bfloat16);
+          sb::detail::gemm_accumulate(lhs_t, a_t.transpose(), b, sb::ProductPrecision::bfloat16);
+          sb::detail::gemm_accumulate(rhs_t, a, b_t.transpose(), sb::ProductPrecision::bfloat16);
+          sb::detail::gemm_accumulate(both_t, a_t.transpose(), b_t.transpose(), sb::ProductPrecision::bfloat16);
         }
         const double worst = ((plain.cast<double>() - exact).cwiseAbs().array() /
                               (double(k + 4) * 0x1p-24 * bound.array() + 1e-300)).maxCoeff();
@@ -189,32 +189,30 @@ TEST_CASE("gemm_accumulate with bfloat16 products: bfloat16 operands summed in f
         if (k >= 7) CHECK(fp32 != plain);  // the precision was applied
         if (n >= 40) {  // two column halves, one after the other: the bits of the whole
           sb::Matrix<float> halves = c0;
-          const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
           auto left = halves.leftCols(n / 2);
           auto right = halves.rightCols(n - n / 2);
-          sb::detail::gemm_accumulate(left, a, b.leftCols(n / 2));
-          sb::detail::gemm_accumulate(right, a, b.rightCols(n - n / 2));
+          sb::detail::gemm_accumulate(left, a, b.leftCols(n / 2), sb::ProductPrecision::bfloat16);
+          sb::detail::gemm_accumulate(right, a, b.rightCols(n - n / 2), sb::ProductPrecision::bfloat16);
           CHECK(halves == plain);
         }
         ++checked;
       }
   CHECK(checked == 6 * 6 * 4);
 
-  // NaN and infinity go through; the precision scope is per thread and the lane takes it with each job.
+  // NaN and infinity go through; a job on the lane gets the bits of the same product here.
   sb::Matrix<float> a = sb::Matrix<float>::Ones(8, 4), b = sb::Matrix<float>::Ones(4, 3), c = sb::Matrix<float>::Zero(8, 3);
   a(1, 2) = std::numeric_limits<float>::quiet_NaN();
   a(2, 0) = std::numeric_limits<float>::infinity();
   {
-    const sb::detail::ProductPrecisionScope scope(sb::ProductPrecision::bfloat16);
-    sb::detail::gemm_accumulate(c, a, b);
+    sb::detail::gemm_accumulate(c, a, b, sb::ProductPrecision::bfloat16);
     sb::detail::WorkerLane lane;
     sb::Matrix<float> big_a(64, 300), big_b(300, 1024);
     sb::fill_standard_normal(big_a, rng);
     sb::fill_standard_normal(big_b, rng);
     sb::Matrix<float> here = sb::Matrix<float>::Zero(64, 1024), there = here;
-    sb::detail::gemm_accumulate(here, big_a, big_b);
+    sb::detail::gemm_accumulate(here, big_a, big_b, sb::ProductPrecision::bfloat16);
     REQUIRE(lane.try_claim());
-    auto job = [&] { sb::detail::gemm_accumulate(there, big_a, big_b); };
+    auto job = [&] { sb::detail::gemm_accumulate(there, big_a, big_b, sb::ProductPrecision::bfloat16); };
     lane.post(job);
     lane.wait();
     CHECK(there == here);
@@ -222,6 +220,5 @@ TEST_CASE("gemm_accumulate with bfloat16 products: bfloat16 operands summed in f
   CHECK(std::isnan(c(1, 0)));
   CHECK(std::isinf(c(2, 1)));
   CHECK(c(0, 0) == 4.0f);
-  CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);
 }
 #endif

@@ -34,11 +34,11 @@ TEST_CASE("run_beside_gated: the gate orders side_second after main_first; a thr
   for (const bool with_lane : {true, false}) {
     CAPTURE(with_lane);
     sb::detail::WorkerLane lane;
-    sb::detail::LaneScope scope(with_lane ? &lane : nullptr);
+    const sb::Compute compute = sb::detail::ComputeAccess::make(with_lane ? &lane : nullptr, sb::ProductPrecision::float32);
     for (int round = 0; round < 50; ++round) {
       std::atomic<int> clock{0};
       int main_first_at = -1, side_second_at = -1, side_first_runs = 0, main_second_runs = 0;
-      sb::detail::run_beside_gated([&] { ++side_first_runs; },
+      sb::detail::run_beside_gated(compute, [&] { ++side_first_runs; },
                                    [&] { side_second_at = clock.fetch_add(1); },
                                    [&] {
                                      if (round % 2 == 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
@@ -51,7 +51,7 @@ TEST_CASE("run_beside_gated: the gate orders side_second after main_first; a thr
       CHECK(side_second_at > main_first_at);
     }
     int side_second_runs = 0, main_second_runs = 0;
-    CHECK_THROWS_WITH(sb::detail::run_beside_gated([] {}, [&] { ++side_second_runs; },
+    CHECK_THROWS_WITH(sb::detail::run_beside_gated(compute, [] {}, [&] { ++side_second_runs; },
                                                    [] { throw std::runtime_error("main_first failed"); },
                                                    [&] { ++main_second_runs; }),
                       "main_first failed");

@@ -2,10 +2,10 @@
 // nn/linear.hpp, nn/mlp.hpp, nn/activation.hpp, nn/init.hpp, nn/parameters.hpp (the private kernels
 // they use are tested in tests/detail/).
 #include <doctest/doctest.h>
+#include <simbelief/core/execution_context.hpp>
 #include <simbelief/nn/linear.hpp>
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/nn/parameters.hpp>
-#include <simbelief/detail/lanes.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -120,21 +120,22 @@ TEST_CASE("MLP: no allocation after the first call on a batch shape") {
   if constexpr (sb::detail::bf16_products_available) precisions.push_back(sb::ProductPrecision::bfloat16);
   for (const sb::ProductPrecision precision : precisions) {
     CAPTURE(int(precision));
-    const sb::detail::ProductPrecisionScope products(precision);
+    sb::ExecutionContext context({.products = precision});
+    const sb::Compute compute = context.compute();
     sb::Rng rng(2);
     sb::MLP net(23, 2, {.hidden = {128, 128}}, rng);
     sb::Matrix<float> x = sb::Matrix<float>::Random(23, 256), dy = sb::Matrix<float>::Random(2, 256);
-    net.forward(x);
-    net.backward(dy);
-    net.predict(x);
-    net.backward_input(dy);
+    net.forward(x, compute);
+    net.backward(dy, compute);
+    net.predict(x, compute);
+    net.backward_input(dy, compute);
     sb::test::AllocationScope scope;
     for (int i = 0; i < 3; ++i) {
-      net.forward(x);
-      net.backward(dy);
-      net.backward_input(dy);
-      net.backward_parameters(dy);
-      net.predict(x);
+      net.forward(x, compute);
+      net.backward(dy, compute);
+      net.backward_input(dy, compute);
+      net.backward_parameters(dy, compute);
+      net.predict(x, compute);
     }
     CHECK(scope.count() == 0);
   }
@@ -197,35 +198,35 @@ TEST_CASE("MLP: products cut over two lanes give the same bits as one thread, wi
     sb::Matrix<float> x(23, batch), dy(3, batch);
     sb::fill_standard_normal(x, rng);
     sb::fill_standard_normal(dy, rng);
-    auto run = [&](sb::detail::WorkerLane* lane) {
-      sb::detail::LaneScope scope(lane);
+    auto run = [&](const sb::Compute& compute) {
       net.zero_grad();
-      sb::Matrix<float> y = net.forward(x);
-      sb::Matrix<float> dx = net.backward(dy);
-      sb::Matrix<float> p = net.predict(x);
+      sb::Matrix<float> y = net.forward(x, compute);
+      sb::Matrix<float> dx = net.backward(dy, compute);
+      sb::Matrix<float> p = net.predict(x, compute);
       return std::tuple{y, dx, p, sb::Vector<float>(net.gradients())};
     };
-    const auto [y1, dx1, p1, g1] = run(nullptr);
-    sb::detail::WorkerLane lane;
-    const auto [y2, dx2, p2, g2] = run(&lane);
+    const auto [y1, dx1, p1, g1] = run(sb::Compute{});
+    sb::ExecutionContext two({.threads = 2});
+    REQUIRE(two.compute().has_lane());
+    const auto [y2, dx2, p2, g2] = run(two.compute());
     CHECK(y1 == y2);
     CHECK(dx1 == dx2);
     CHECK(p1 == p2);
     CHECK(g1 == g2);
   }
   sb::Matrix<float> x = sb::Matrix<float>::Random(23, 4096), dy = sb::Matrix<float>::Random(3, 4096);
-  sb::detail::WorkerLane lane;
-  sb::detail::LaneScope scope(&lane);
-  net.forward(x);
-  net.backward(dy);
+  sb::ExecutionContext two({.threads = 2});
+  const sb::Compute compute = two.compute();
+  net.forward(x, compute);
+  net.backward(dy, compute);
   // This thread's allocations only: counted over every thread, the lane's thread allocated twice in
   // 6 of 12 runs on a loaded machine. Its thread_local packing buffer (own_gemm::accumulate, reached
   // from dense_backward_input's half) grows when it first runs such a half, and whether it did during
   // warm-up depends on scheduling. A library matter, reported rather than fixed in the test.
   sb::test::AllocationScope allocations(sb::test::AllocationCounting::this_thread);
   for (int i = 0; i < 3; ++i) {
-    net.forward(x);
-    net.backward(dy);
+    net.forward(x, compute);
+    net.backward(dy, compute);
   }
   CHECK(allocations.count() == 0);
 }

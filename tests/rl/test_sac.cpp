@@ -2,6 +2,7 @@
 // rl/: SAC targets and losses against the equations on a hand-built batch, gradient checks of both
 // losses, automatic entropy tuning, buffers, exact state round trip, and a seeded learning test.
 #include <doctest/doctest.h>
+#include <simbelief/core/execution_context.hpp>
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/nn/mlp.hpp>
 #include <simbelief/rl/replay_buffer.hpp>
@@ -188,8 +189,8 @@ TEST_CASE("SAC: structural smoke test on a 3-obs / 4-action toy, gradient clamp,
 }
 
 TEST_CASE("SAC: the twin critics side by side on a second lane change no bit (512 rows)") {
-  // From TwinCritic's parallel_min_columns the two critics run beside each other where a lane is
-  // bound (detail/lanes.hpp); the critic and actor steps must give the same bits as without one, and
+  // From TwinCritic's parallel_min_columns the two critics run beside each other where the Compute
+  // has a lane (detail/lanes.hpp); the critic and actor steps must give the same bits as without one, and
   // allocate nothing on this thread after warm-up.
   auto run = [](bool with_lane) {
     sb::Rng rng(31);
@@ -197,8 +198,8 @@ TEST_CASE("SAC: the twin critics side by side on a second lane change no bit (51
     config.grad_clip_value = 18;
     AgentT<float> agent({.obs = 5, .act = 2}, config, rng);
     const sb::Batch<float> batch = random_batch<float>(5, 2, 512, rng);
-    sb::detail::WorkerLane lane;
-    sb::detail::LaneScope scope(with_lane ? &lane : nullptr);
+    sb::ExecutionContext context({.threads = with_lane ? 2 : 1});
+    const sb::Compute compute = context.compute();
     std::vector<double> losses;
     for (int update = 0; update < 3; ++update) {
       // This thread's allocations only: counted over every thread, this failed in 2 of 65 runs (2
@@ -206,13 +207,13 @@ TEST_CASE("SAC: the twin critics side by side on a second lane change no bit (51
       // thread_local packing buffer in own_gemm::accumulate among it) depends on which critic halves
       // it ran in update 0, i.e. on scheduling. A library matter, reported rather than fixed here.
       sb::test::AllocationScope allocations(sb::test::AllocationCounting::this_thread);
-      const sb::SACStats s = agent.update(batch, rng);
+      const sb::SACStats s = agent.update(batch, rng, compute);
       if (update > 0) CHECK(allocations.count() == 0);
       losses.push_back(s.q_loss);
       losses.push_back(s.policy_loss);
     }
-    agent.critic().forward(batch.obs, batch.action);
-    const sb::Matrix<float> d_action = agent.critic().backward_action(sb::Matrix<float>::Ones(2, 512));
+    agent.critic().forward(batch.obs, batch.action, compute);
+    const sb::Matrix<float> d_action = agent.critic().backward_action(sb::Matrix<float>::Ones(2, 512), compute);
     return std::make_tuple(losses, agent.policy().parameters(), agent.critic().parameters(0),
                            agent.critic().parameters(1), agent.critic().target_parameters(1), d_action);
   };

@@ -296,13 +296,12 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1, 2, 3 or
   CHECK(run(3, true) == one);
   CHECK(run(4, false) == one);
   if constexpr (sb::detail::bf16_products_available) {
-    // bfloat16 products: applied (other bits), and the lane takes the precision with each job, so
-    // the thread count still changes nothing.
+    // bfloat16 products: applied (other bits), and the lane's share of each product runs at the
+    // same precision, so the thread count still changes nothing.
     const auto bf1 = run(1, false, sb::ProductPrecision::bfloat16), bf2 = run(2, true, sb::ProductPrecision::bfloat16);
     CHECK(bf1 == bf2);
     CHECK(bf1 != one);
     CHECK(std::all_of(bf1.begin(), bf1.end(), [](float v) { return std::isfinite(v); }));
-    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);  // the context's run ended
   }
 }
 
@@ -477,7 +476,7 @@ TEST_CASE("MetaTrainer: evaluate with an episode count and a per-step observer")
   CHECK_THROWS_AS(trainer.evaluate(tasks, d, 0, [](const auto&) {}), sb::ConfigError);
 }
 
-TEST_CASE("ExecutionContext: validates its config, binds precision only inside run, runs side jobs beside") {
+TEST_CASE("ExecutionContext: validates its config, hands out its Compute, runs side jobs beside") {
   CHECK_THROWS_WITH_AS(sb::ExecutionContext({.threads = 0}), "ExecutionConfig: threads must be in [1, 256], got 0",
                        sb::ConfigError);
   for (const sb::Index threads : {1, 2, 3}) {
@@ -495,11 +494,18 @@ TEST_CASE("ExecutionContext: validates its config, binds precision only inside r
     int ran = 0;
     context.run_beside([&] { ++ran; }, [&] { ++ran; });
     CHECK(ran == 2);
-    CHECK(context.run([] { return 7; }) == 7);
+    const sb::Compute compute = context.compute();
+    CHECK(compute.has_lane() == (threads > 1));
+    CHECK(compute.products() == sb::ProductPrecision::float32);
+    CHECK_FALSE(compute.without_lane().has_lane());
   }
+  CHECK_FALSE(sb::Compute{}.has_lane());
+  CHECK(sb::Compute{}.products() == sb::ProductPrecision::float32);
   if constexpr (sb::detail::bf16_products_available) {
     sb::ExecutionContext bf16({.threads = 2, .products = sb::ProductPrecision::bfloat16});
-    CHECK(bf16.run([] { return sb::detail::thread_product_precision(); }) == sb::ProductPrecision::bfloat16);
-    CHECK(sb::detail::thread_product_precision() == sb::ProductPrecision::float32);
+    CHECK(bf16.compute().products() == sb::ProductPrecision::bfloat16);
+    CHECK(bf16.compute().without_lane().products() == sb::ProductPrecision::bfloat16);
+  } else {
+    CHECK_THROWS_AS(sb::ExecutionContext({.products = sb::ProductPrecision::bfloat16}), sb::ConfigError);
   }
 }

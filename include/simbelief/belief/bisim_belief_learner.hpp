@@ -15,7 +15,6 @@
 #include <simbelief/core/math.hpp>
 #include <simbelief/detail/lanes.hpp>
 #include <simbelief/detail/module_calls.hpp>
-#include <simbelief/detail/product_precision.hpp>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/model/latent_dynamics.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
@@ -164,7 +163,7 @@ class BisimBeliefLearner {
   /// The prior of a new meta-episode: h_0 = 0, b_r the encoder's prior, b_l = psi_l(h_0).
   void begin_meta_episode(ActingState& state) {
     start_acting(state);
-    latent_belief(state.h, state.mu_l, state.logvar_l);
+    latent_belief(state.h, state.mu_l, state.logvar_l, Compute{});
   }
   /// The reference's evaluation prior (B8, docs/algorithm.md §8): as begin_meta_episode, but b_l
   /// starts at (0, 0) instead of psi_l(h_0).
@@ -176,16 +175,16 @@ class BisimBeliefLearner {
   /// The belief after (a, o', r): the GRU step (after zeroing h when `reset_first`), then b_r from
   /// its head and b_l = psi_l(h).
   void observe(ConstMatrixRef<S> action, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> reward, bool reset_first,
-               ActingState& state) {
+               ActingState& state, const Compute& compute = Compute{}) {
     if (reset_first) state.h.setZero();
-    encoder().step(action, next_obs, reward, state.h);
+    encoder().step(action, next_obs, reward, state.h, compute);
     state.mu_r = encoder().step_mean();
     state.logvar_r = encoder().step_logvar();
-    latent_belief(state.h, state.mu_l, state.logvar_l);
+    latent_belief(state.h, state.mu_l, state.logvar_l, compute);
   }
   /// x = [o; mixture(b_r, b_l)] for one observation under `state`.
-  void agent_input(ConstMatrixRef<S> obs, const ActingState& state, Matrix<S>& x) {
-    agent_input(obs, state.mu_r, state.logvar_r, state.mu_l, state.logvar_l, state.h, x);
+  void agent_input(ConstMatrixRef<S> obs, const ActingState& state, Matrix<S>& x, const Compute& compute = Compute{}) {
+    agent_input(obs, state.mu_r, state.logvar_r, state.mu_l, state.logvar_l, state.h, x, compute);
   }
   /// The stored row [o | mu_r | logvar_r | mu_l | logvar_l | h] (layout()).
   void store_row(ConstMatrixRef<S> obs, const ActingState& state, Matrix<S>& row) const {
@@ -200,45 +199,45 @@ class BisimBeliefLearner {
 
   // ---- acting -------------------------------------------------------------------------------
   /// b_l = psi_l(h) (no cache); with the latent-off ablation it is (0, 0).
-  void latent_belief(ConstMatrixRef<S> h, Matrix<S>& mean, Matrix<S>& logvar) {
+  void latent_belief(ConstMatrixRef<S> h, Matrix<S>& mean, Matrix<S>& logvar, const Compute& compute = Compute{}) {
     if (!config_.latent_belief) {
       mean.setZero(layout_.latent, h.cols());
       logvar.setZero(layout_.latent, h.cols());
       return;
     }
-    const Matrix<S>& out = detail::predict_or_forward(latent_, h);
+    const Matrix<S>& out = detail::predict_or_forward(latent_, h, compute);
     mean = out.topRows(layout_.latent);
     logvar = out.bottomRows(layout_.latent).cwiseMax(S(config_.latent_logvar_min)).cwiseMin(S(config_.latent_logvar_max));
   }
 
   /// x = [o; mixture(b_r, b_l)] without caching (acting and evaluation).
   void agent_input(ConstMatrixRef<S> obs, ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r, ConstMatrixRef<S> mu_l,
-                   ConstMatrixRef<S> lv_l, ConstMatrixRef<S> h, Matrix<S>& x) {
-    belief_.predict(mu_r, lv_r, mu_l, lv_l, h);
+                   ConstMatrixRef<S> lv_l, ConstMatrixRef<S> h, Matrix<S>& x, const Compute& compute = Compute{}) {
+    belief_.predict(mu_r, lv_r, mu_l, lv_l, h, compute);
     assemble(obs, x);
   }
 
   // ---- RL-side training (docs/algorithm.md §3.7) ---------------------------------------------------------
   /// Step 1: x and x' for a batch of augmented rows, with the current psi_l evaluated on the stored
   /// h and h' (one cached forward over both, reused by latent_update).
-  void build_agent_inputs(const Batch<S>& batch, Matrix<S>& x, Matrix<S>& x_next) {
+  void build_agent_inputs(const Batch<S>& batch, Matrix<S>& x, Matrix<S>& x_next, const Compute& compute = Compute{}) {
     const Index n = batch.size();
     stacked_h_.resize(layout_.hidden, 2 * n);
     stacked_h_.leftCols(n) = batch.obs.middleRows(layout_.h(), layout_.hidden);
     stacked_h_.rightCols(n) = batch.next_obs.middleRows(layout_.h(), layout_.hidden);
-    latent_forward();
+    latent_forward(compute);
     belief_.predict(batch.next_obs.middleRows(layout_.mu_r(), layout_.latent),
                     batch.next_obs.middleRows(layout_.lv_r(), layout_.latent), mu_l_.rightCols(n), lv_l_.rightCols(n),
-                    stacked_h_.rightCols(n));
+                    stacked_h_.rightCols(n), compute);
     assemble(batch.next_obs.topRows(dims_.obs), x_next);
     belief_.combine(batch.obs.middleRows(layout_.mu_r(), layout_.latent), batch.obs.middleRows(layout_.lv_r(), layout_.latent),
-                    mu_l_.leftCols(n), lv_l_.leftCols(n), stacked_h_.leftCols(n));
+                    mu_l_.leftCols(n), lv_l_.leftCols(n), stacked_h_.leftCols(n), compute);
     assemble(batch.obs.topRows(dims_.obs), x);
   }
 
   /// Step 1 for the trainer: the agent's batch (x, a, r, x', terminal) from stored rows.
-  void prepare_agent_batch(const Batch<S>& stored, Batch<S>& agent_batch) {
-    build_agent_inputs(stored, agent_batch.obs, agent_batch.next_obs);
+  void prepare_agent_batch(const Batch<S>& stored, Batch<S>& agent_batch, const Compute& compute = Compute{}) {
+    build_agent_inputs(stored, agent_batch.obs, agent_batch.next_obs, compute);
     agent_batch.action = stored.action;
     agent_batch.reward = stored.reward;
     agent_batch.terminal = stored.terminal;
@@ -250,35 +249,40 @@ class BisimBeliefLearner {
   /// allows it (latent_update's `side`). `rng` is the latent step's own stream.
   template <class Critic>
     requires CriticStep<Critic, S>
-  LatentStats update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Critic& critic) {
+  LatentStats update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Critic& critic,
+                     const Compute& compute = Compute{}) {
     if (config_.belief.offset != OffsetMode::none) {  // the offset step needs the critic step's dL/dx first
-      offset_critic_step(critic.run(true));
-      return latent_update(batch, tasks, per_task, rng);
+      offset_critic_step(critic.run(true, compute), compute);
+      return latent_update(batch, tasks, per_task, rng, compute);
     }
-    if (critic.may_run_beside()) return latent_update(batch, tasks, per_task, rng, [&] { critic.run(false); });
-    critic.run(false);
-    return latent_update(batch, tasks, per_task, rng);
+    if (critic.may_run_beside())
+      return latent_update(batch, tasks, per_task, rng, [&](const Compute& c) { critic.run(false, c); }, compute);
+    critic.run(false, compute);
+    return latent_update(batch, tasks, per_task, rng, compute);
   }
 
   /// Offset modes: routes dL_Q/dx (from the critic step) into the offset network and steps it
   /// (paper eq. 9). psi_l's share of dL_Q is discarded, as in the reference.
-  void offset_critic_step(ConstMatrixRef<S> d_x) {
+  void offset_critic_step(ConstMatrixRef<S> d_x, const Compute& compute = Compute{}) {
     if (config_.belief.offset == OffsetMode::none) return;
     belief_.zero_grad();
-    belief_.backward(d_x.middleRows(dims_.obs, layout_.latent), d_x.middleRows(dims_.obs + layout_.latent, layout_.latent));
+    belief_.backward(d_x.middleRows(dims_.obs, layout_.latent), d_x.middleRows(dims_.obs + layout_.latent, layout_.latent),
+                     compute);
     offset_optim_.step(belief_);
   }
 
   /// Steps 4-6: L_dyn, L_bisim and L_KL on the rows of the last build_agent_inputs, laid out
   /// task-major (`tasks` blocks of `per_task` rows) for the pairing, one summed step with psi_l and
-  /// g clipped; then L_off. `side` is other work that writes disjoint state (the trainer passes the
-  /// critic step): with a lane bound (detail/lanes.hpp) it runs on the second core from the start,
-  /// followed there by the bisimulation targets, beside the random draws and L_dyn; without one it
-  /// runs after the draws and g(o), g(o') (the order cannot change a bit).
+  /// g clipped; then L_off. `side(c)` is other work that writes disjoint state (the trainer passes
+  /// the critic step), to be run with the Compute `c` it is given: where `compute` has a lane
+  /// (detail/lanes.hpp) it runs on the second core from the start, followed there by the
+  /// bisimulation targets, beside the random draws and L_dyn; without one it runs after the draws
+  /// and g(o), g(o') (the order cannot change a bit).
   template <class Side>
-  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side);
-  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng) {
-    return latent_update(batch, tasks, per_task, rng, [] {});
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side,
+                            const Compute& compute);
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, const Compute& compute = Compute{}) {
+    return latent_update(batch, tasks, per_task, rng, [](const Compute&) {}, compute);
   }
 
   /// The gradients of latent_update without any step: psi_l's gradients (`latent_network()`) and
@@ -287,29 +291,32 @@ class BisimBeliefLearner {
   /// treated as a constant (the reference's stop-gradient). `side`: see latent_update.
   template <class Side>
   double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats,
-                          Side&& side);
-  double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats) {
-    return latent_gradients(batch, tasks, per_task, rng, stats, [] {});
+                          Side&& side, const Compute& compute);
+  double latent_gradients(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, LatentStats& stats,
+                          const Compute& compute = Compute{}) {
+    return latent_gradients(batch, tasks, per_task, rng, stats, [](const Compute&) {}, compute);
   }
 
   /// Step 7: x~ = [o, mixture(b_r, psi_l(h))] with the updated psi_l, for the actor step.
-  void rebuild_actor_input(const Batch<S>& batch, Matrix<S>& x) {
-    latent_belief(batch.obs.middleRows(layout_.h(), layout_.hidden), mu_act_, lv_act_);
+  void rebuild_actor_input(const Batch<S>& batch, Matrix<S>& x, const Compute& compute = Compute{}) {
+    latent_belief(batch.obs.middleRows(layout_.h(), layout_.hidden), mu_act_, lv_act_, compute);
     belief_.predict(batch.obs.middleRows(layout_.mu_r(), layout_.latent), batch.obs.middleRows(layout_.lv_r(), layout_.latent),
-                    mu_act_, lv_act_, batch.obs.middleRows(layout_.h(), layout_.hidden));
+                    mu_act_, lv_act_, batch.obs.middleRows(layout_.h(), layout_.hidden), compute);
     assemble(batch.obs.topRows(dims_.obs), x);
   }
 
   // ---- VAE ----------------------------------------------------------------------------------
   /// One ELBO step on whole meta-episodes (docs/algorithm.md §3.1); nothing else is touched.
-  ElboStats vae_update(const SequenceBatch<S>& batch, Rng& rng) {
+  ElboStats vae_update(const SequenceBatch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
     vae_.zero_grad();
-    const ElboStats stats = vae_.loss_and_gradients(batch, rng);
+    const ElboStats stats = vae_.loss_and_gradients(batch, rng, compute);
     vae_optim_.step(vae_);
     return stats;
   }
   /// The sequence step of BeliefLearner: vae_update.
-  ElboStats sequence_update(const SequenceBatch<S>& batch, Rng& rng) { return vae_update(batch, rng); }
+  ElboStats sequence_update(const SequenceBatch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
+    return vae_update(batch, rng, compute);
+  }
 
   Vae& vae() noexcept { return vae_; }
   Encoder& encoder() noexcept { return vae_.encoder(); }
@@ -373,14 +380,14 @@ class BisimBeliefLearner {
     return out;
   }
 
-  void latent_forward() {
+  void latent_forward(const Compute& compute) {
     const Index k = layout_.latent;
     if (!config_.latent_belief) {
       mu_l_.setZero(k, stacked_h_.cols());
       lv_l_.setZero(k, stacked_h_.cols());
       return;
     }
-    const Matrix<S>& out = latent_.forward(stacked_h_);
+    const Matrix<S>& out = latent_.forward(stacked_h_, compute);
     mu_l_ = out.topRows(k);
     const S lo = S(config_.latent_logvar_min), hi = S(config_.latent_logvar_max);
     lv_l_ = out.bottomRows(k).cwiseMax(lo).cwiseMin(hi);
@@ -393,10 +400,10 @@ class BisimBeliefLearner {
     x.bottomRows(layout_.latent) = belief_.log_variance();
   }
   void accumulate_sample_gradient(const Matrix<S>& d_z, Index first, Index count, S weight);
-  void bisim_reward_predictions(const Batch<S>& batch, Index n);
-  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n);
+  void bisim_reward_predictions(const Batch<S>& batch, Index n, const Compute& compute);
+  double bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n, const Compute& compute);
   void accumulate_bisim_gradient(Index n);
-  double sum_latent_gradients(Index n, LatentStats& stats);
+  double sum_latent_gradients(Index n, LatentStats& stats, const Compute& compute);
 
   Config config_;
   Dims dims_;

@@ -36,20 +36,20 @@ template <class E, class D, class B, class L, class R>
   requires BisimLearnerParts<E, D, B, L, R>
 template <class Side>
 LatentStats BisimBeliefLearner<E, D, B, L, R>::latent_update(const Batch<S>& batch, Index tasks, Index per_task,
-                                                             Rng& rng, Side&& side) {
+                                                             Rng& rng, Side&& side, const Compute& compute) {
   LatentStats stats;
   if (config_.offset_kl_loss && (config_.belief.offset != OffsetMode::none || config_.train_unused_offset)) {
     belief_.zero_grad();
     stats.offset = belief_.offset_loss_and_gradients(stacked_h_.leftCols(batch.size()),
                                                      batch.obs.middleRows(layout_.mu_r(), layout_.latent),
-                                                     batch.obs.middleRows(layout_.lv_r(), layout_.latent));
+                                                     batch.obs.middleRows(layout_.lv_r(), layout_.latent), compute);
     offset_optim_.step(belief_);
   }
   if (!config_.latent_belief) {
-    side();
+    side(compute);
     return stats;
   }
-  latent_gradients(batch, tasks, per_task, rng, stats, side);
+  latent_gradients(batch, tasks, per_task, rng, stats, side, compute);
   stats.latent_grad_norm = double(latent_.gradients().norm());
   if (config_.latent_belief_clip_norm > 0) clip_by_global_norm(latent_.gradients(), S(config_.latent_belief_clip_norm));
   latent_optim_.step(latent_.parameters(), latent_.gradients());
@@ -66,14 +66,15 @@ template <class E, class D, class B, class L, class R>
   requires BisimLearnerParts<E, D, B, L, R>
 template <class Side>
 double BisimBeliefLearner<E, D, B, L, R>::latent_gradients(const Batch<S>& batch, Index tasks, Index per_task,
-                                                           Rng& rng, LatentStats& stats, Side&& side) {
+                                                           Rng& rng, LatentStats& stats, Side&& side,
+                                                           const Compute& compute) {
   const Index n = batch.size(), k = layout_.latent;
   SIMBELIEF_ASSERT(stacked_h_.cols() == 2 * n && tasks * per_task == n, "latent_update: call build_agent_inputs first");
   const auto obs = batch.obs.topRows(dims_.obs);
   const auto next_obs = batch.next_obs.topRows(dims_.obs);
   const auto mu_r = batch.obs.middleRows(layout_.mu_r(), k);
   const auto lv_r = batch.obs.middleRows(layout_.lv_r(), k);
-  // The side job (the trainer's critic step) needs nothing from here, so with a lane bound it
+  // The side job (the trainer's critic step) needs nothing from here, so with a lane it
   // starts at once, beside the draws and g(o), g(o'); the bisimulation targets then follow it on
   // the lane (they need g(o), g(o') and the dynamics' parameters before the step, through the
   // predict paths with their own buffers) beside the rest of L_dyn. The gradients are summed
@@ -81,13 +82,16 @@ double BisimBeliefLearner<E, D, B, L, R>::latent_gradients(const Batch<S>& batch
   // the main side, before the gate: there the lane's share (critic step + targets) was the longer
   // one by about 2 ms at reference sizes; with bfloat16 products the critic step is faster and
   // the shares are even without the move (docs/history/benchmarks-rounds.md). The place changes no bit.
+  // What runs on the lane gets the Compute without it (nothing nests).
   DynamicsStats dyn;
-  const bool rewards_on_main = detail::thread_product_precision() == ProductPrecision::float32;
+  const bool rewards_on_main = compute.products() == ProductPrecision::float32;
+  const Compute on_lane = compute.without_lane();
+  auto side_first = [&] { side(on_lane); };
   detail::run_beside_gated(
-      side,
+      compute, side_first,
       [&] {
-        if (!rewards_on_main) bisim_reward_predictions(batch, n);
-        stats.bisim = bisim_loss_and_sample_gradient(batch, n);
+        if (!rewards_on_main) bisim_reward_predictions(batch, n, on_lane);
+        stats.bisim = bisim_loss_and_sample_gradient(batch, n, on_lane);
       },
       [&] {
         // Every random draw first, in the reference's order: z ~ b_l(h), z' ~ b_l(h') for L_dyn,
@@ -99,12 +103,12 @@ double BisimBeliefLearner<E, D, B, L, R>::latent_gradients(const Batch<S>& batch
         sample_diagonal_gaussian_from_std<S>(mu_l_, std_l_, rng, eps_bisim_, z_bisim_);
         bisim_partners(tasks, per_task, config_.bisim_pairing, rng, partner_);
         dynamics_.zero_grad();
-        dynamics_.encode_states(obs, next_obs);
-        if (rewards_on_main) bisim_reward_predictions(batch, n);
+        dynamics_.encode_states(obs, next_obs, compute);
+        if (rewards_on_main) bisim_reward_predictions(batch, n, compute);
       },
       [&] {
         dyn = dynamics_.loss_and_gradients_encoded(batch.action, batch.reward, z_dyn_.leftCols(n),
-                                                   z_dyn_.rightCols(n));
+                                                   z_dyn_.rightCols(n), compute);
         // L_KL = mean over rows and K of KL(b_l || b_r), b_r from the buffer (constant).
         kl_diagonal_gaussian<S>(mu_l_.leftCols(n), lv_l_.leftCols(n), mu_r, lv_r, kl_);
         d_kl_.setConstant(k, n, S(config_.kl_weight / double(k * n)));
@@ -115,12 +119,13 @@ double BisimBeliefLearner<E, D, B, L, R>::latent_gradients(const Batch<S>& batch
   stats.reward = dyn.reward;
   stats.inverse = dyn.inverse;
   stats.dynamics = dyn.total;
-  return sum_latent_gradients(n, stats);
+  return sum_latent_gradients(n, stats, compute);
 }
 
 template <class E, class D, class B, class L, class R>
   requires BisimLearnerParts<E, D, B, L, R>
-double BisimBeliefLearner<E, D, B, L, R>::sum_latent_gradients(Index n, LatentStats& stats) {
+double BisimBeliefLearner<E, D, B, L, R>::sum_latent_gradients(Index n, LatentStats& stats,
+                                                               const Compute& compute) {
   const Index k = layout_.latent;
   stats.kl = double(kl_.mean());
 
@@ -138,7 +143,7 @@ double BisimBeliefLearner<E, D, B, L, R>::sum_latent_gradients(Index n, LatentSt
   // Through the log-variance clamp, then one backward of psi_l over [h, h'].
   d_latent_.bottomRows(k).array() *= lv_in_range_.array();
   latent_.zero_grad();
-  detail::backward_parameters_or_backward(latent_, d_latent_);
+  detail::backward_parameters_or_backward(latent_, d_latent_, compute);
   return config_.dynamics_weight * stats.dynamics + config_.bisim_weight * stats.bisim + config_.kl_weight * stats.kl;
 }
 
@@ -158,28 +163,30 @@ void BisimBeliefLearner<E, D, B, L, R>::accumulate_sample_gradient(const Matrix<
 // the step. Must follow the draws and encode_states, and precede bisim_loss_and_sample_gradient.
 template <class E, class D, class B, class L, class R>
   requires BisimLearnerParts<E, D, B, L, R>
-void BisimBeliefLearner<E, D, B, L, R>::bisim_reward_predictions(const Batch<S>& batch, Index n) {
+void BisimBeliefLearner<E, D, B, L, R>::bisim_reward_predictions(const Batch<S>& batch, Index n,
+                                                                  const Compute& compute) {
   z_now_ = z_bisim_.leftCols(n);
   z_next_ = z_bisim_.rightCols(n);
   gather_partners<S>(z_now_, partner_, z_now_partner_);
   gather_partners<S>(z_next_, partner_, z_next_partner_);
   const Matrix<S>& g_next = dynamics_.encoded_next_state();
-  reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action);
-  reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action);
+  reward_i_ = dynamics_.predict_reward(g_next, z_next_, batch.action, compute);
+  reward_j_ = dynamics_.predict_reward(g_next, z_next_partner_, batch.action, compute);
 }
 // L_bisim on the fresh samples with the dynamics distance as a constant target (full
 // stop-gradient); leaves w_bisim dL_bisim/dz in d_z_bisim_. Reads g(o), g(o') from the dynamics
 // and the R_l predictions of bisim_reward_predictions.
 template <class E, class D, class B, class L, class R>
   requires BisimLearnerParts<E, D, B, L, R>
-double BisimBeliefLearner<E, D, B, L, R>::bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n) {
+double BisimBeliefLearner<E, D, B, L, R>::bisim_loss_and_sample_gradient(const Batch<S>& batch, Index n,
+                                                                         const Compute& compute) {
   const Matrix<S>& g_o = dynamics_.encoded_state();
   const Matrix<S>& g_next = dynamics_.encoded_next_state();
-  dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_);
-  dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_);
+  dynamics_.predict_transition(g_o, z_now_, batch.action, mean_i_, std_i_, compute);
+  dynamics_.predict_transition(g_o, z_now_partner_, batch.action, mean_j_, std_j_, compute);
   if (config_.inverse_dynamics) {
-    inverse_i_ = dynamics_.predict_inverse(g_o, z_now_, g_next, z_next_);
-    inverse_j_ = dynamics_.predict_inverse(g_o, z_now_partner_, g_next, z_next_partner_);
+    inverse_i_ = dynamics_.predict_inverse(g_o, z_now_, g_next, z_next_, compute);
+    inverse_j_ = dynamics_.predict_inverse(g_o, z_now_partner_, g_next, z_next_partner_, compute);
   } else {
     inverse_i_.setZero(dims_.act, n);
     inverse_j_.setZero(dims_.act, n);

@@ -3,6 +3,7 @@
 /// @brief ContextEncoder<Net>: the recurrent posterior q_phi(z | tau_{:t}) with its Gaussian heads (psi_r).
 #pragma once
 #include <simbelief/core/concepts.hpp>
+#include <simbelief/detail/module_calls.hpp>
 #include <simbelief/core/describe.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
@@ -104,14 +105,15 @@ class ContextEncoder {
   /// h (hidden x B) in place; the new belief is then in step_mean() / step_logvar(). No cache, no
   /// gradients, no allocation after the first call with a given B. `action` is not read when
   /// action_embedding = 0.
-  void step(ConstMatrixRef<S> action, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> reward, State& h) {
+  void step(ConstMatrixRef<S> action, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> reward, State& h,
+            const Compute& compute = Compute{}) {
     const Index B = next_obs.cols();
     step_input_.resize(input_dim(), B);
     for (std::size_t e = 0; e < extractors_.size(); ++e)
       step_input_.middleRows(offsets_[e], extractors_[e].output_dim()) =
-          extractors_[e].predict(source(sources_[e], action, next_obs, reward));
-    const Matrix<S>& hidden = net_.step(step_input_, h);
-    const Matrix<S>& out = head_.predict(hidden);
+          extractors_[e].predict(source(sources_[e], action, next_obs, reward), compute);
+    const Matrix<S>& hidden = net_.step(step_input_, h, compute);
+    const Matrix<S>& out = detail::predict_or_forward(head_, hidden, compute);
     step_mean_.resize(latent_dim(), B);
     step_logvar_.resize(latent_dim(), B);
     step_mean_ = out.topRows(latent_dim());
@@ -127,7 +129,7 @@ class ContextEncoder {
   /// `reset` is a T x S mask multiplying h before step t consumes its input (0 = reset-before-encode)
   /// or an empty 0 x 0 matrix for none. Fills hidden(), mean(), logvar() and caches for backward.
   void encode_sequence(ConstMatrixRef<S> actions, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> rewards,
-                       Index sequences, ConstMatrixRef<S> reset) {
+                       Index sequences, ConstMatrixRef<S> reset, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(sequences > 0 && next_obs.rows() == dims_.obs && next_obs.cols() % sequences == 0 &&
                          rewards.rows() == 1 && rewards.cols() == next_obs.cols(),
                      "ContextEncoder::encode_sequence: next_obs d_o x (T*S), rewards 1 x (T*S)");
@@ -139,11 +141,11 @@ class ContextEncoder {
     input_.resize(input_dim(), TS);
     for (std::size_t e = 0; e < extractors_.size(); ++e)
       input_.middleRows(offsets_[e], extractors_[e].output_dim()) =
-          extractors_[e].forward(source(sources_[e], actions, next_obs, rewards));
-    const Matrix<S>& states = net_.forward_sequence(input_, sequences, reset);
+          extractors_[e].forward(source(sources_[e], actions, next_obs, rewards), compute);
+    const Matrix<S>& states = net_.forward_sequence(input_, sequences, reset, compute);
     hidden_.resize(states.rows(), states.cols());
     hidden_ = states;
-    const Matrix<S>& out = head_.forward(hidden_);
+    const Matrix<S>& out = head_.forward(hidden_, compute);
     mean_.resize(K, out.cols());
     logvar_.resize(K, out.cols());
     mean_ = out.topRows(K);
@@ -157,13 +159,14 @@ class ContextEncoder {
 
   /// Back-propagates dL/dmean and dL/dlogvar (K x (T+1)S each) of the last encode_sequence through
   /// the heads, the Net (BPTT) and the extractors; accumulates into every block's gradients.
-  void backward_sequence(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_logvar) {
+  void backward_sequence(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_logvar, const Compute& compute = Compute{}) {
     const Matrix<S> none;  // 0 x 0, allocates nothing
-    backward_sequence(d_mean, d_logvar, none);
+    backward_sequence(d_mean, d_logvar, none, compute);
   }
 
   /// As above, plus an extra dL/dhidden (H x (T+1)S, or empty) for losses that read hidden() directly.
-  void backward_sequence(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_logvar, ConstMatrixRef<S> d_hidden) {
+  void backward_sequence(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_logvar, ConstMatrixRef<S> d_hidden,
+                         const Compute& compute = Compute{}) {
     const Index K = latent_dim(), cols = mean_.cols();
     SIMBELIEF_ASSERT(d_mean.rows() == K && d_mean.cols() == cols && d_logvar.rows() == K && d_logvar.cols() == cols,
                      "ContextEncoder::backward_sequence: d_mean and d_logvar must be K x (T+1)S");
@@ -172,15 +175,15 @@ class ContextEncoder {
     d_head_.resize(2 * K, cols);
     d_head_.topRows(K) = d_mean;
     d_head_.bottomRows(K) = d_logvar;
-    const Matrix<S>* dh = &head_.backward(d_head_);
+    const Matrix<S>* dh = &head_.backward(d_head_, compute);
     if (d_hidden.size() != 0) {
       d_states_.resize(dh->rows(), dh->cols());
       d_states_ = *dh + d_hidden;
       dh = &d_states_;
     }
-    const Matrix<S>& dx = net_.backward_sequence(*dh);
+    const Matrix<S>& dx = net_.backward_sequence(*dh, compute);
     for (std::size_t e = 0; e < extractors_.size(); ++e)
-      extractors_[e].backward_parameters(dx.middleRows(offsets_[e], extractors_[e].output_dim()));
+      extractors_[e].backward_parameters(dx.middleRows(offsets_[e], extractors_[e].output_dim()), compute);
   }
 
   // ---- parameters ----

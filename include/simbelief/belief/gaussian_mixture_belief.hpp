@@ -79,16 +79,16 @@ class BasicGaussianMixtureBelief {
   /// Mixture moments (K x N) from b_r, b_l and, with an offset mode, the GRU states h (H x N).
   /// Caches what `backward` needs (including the offset network's forward).
   void combine(ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r, ConstMatrixRef<S> mu_l, ConstMatrixRef<S> lv_l,
-               ConstMatrixRef<S> h) {
+               ConstMatrixRef<S> h, const Compute& compute = Compute{}) {
     store(mu_r, lv_r, mu_l, lv_l);
-    if (config_.offset != OffsetMode::none) offset_from(offset_net_.forward(h));
+    if (config_.offset != OffsetMode::none) offset_from(offset_net_.forward(h, compute));
     evaluate();
   }
   /// As combine, without caching for backward (acting, targets).
   void predict(ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r, ConstMatrixRef<S> mu_l, ConstMatrixRef<S> lv_l,
-               ConstMatrixRef<S> h) {
+               ConstMatrixRef<S> h, const Compute& compute = Compute{}) {
     store(mu_r, lv_r, mu_l, lv_l);
-    if (config_.offset != OffsetMode::none) offset_from(offset_net_.predict(h));
+    if (config_.offset != OffsetMode::none) offset_from(offset_net_.predict(h, compute));
     evaluate();
   }
   const Matrix<S>& mean() const noexcept { return mu_; }
@@ -96,7 +96,7 @@ class BasicGaussianMixtureBelief {
 
   /// Given dL/dmean and dL/dlog_variance of the last `combine`, writes the partials for both
   /// beliefs (d_mu_r() ...) and, with an offset mode, accumulates the offset network's gradients.
-  void backward(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_log_variance) {
+  void backward(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_log_variance, const Compute& compute = Compute{}) {
     const Index n = mu_r_.size();
     d_mu_r_.resize(k_, mu_r_.cols());
     d_lv_r_.resize(k_, mu_r_.cols());
@@ -138,7 +138,7 @@ class BasicGaussianMixtureBelief {
       d_offset_(row, col) = g_dm;
       d_offset_(k_ + row, col) = dvar_active_.size() && dvar_active_.data()[i] ? g_dv : S(0);
     }
-    if (config_.offset != OffsetMode::none) offset_net_.backward(d_offset_);
+    if (config_.offset != OffsetMode::none) offset_net_.backward(d_offset_, compute);
   }
   const Matrix<S>& d_mu_r() const noexcept { return d_mu_r_; }
   const Matrix<S>& d_lv_r() const noexcept { return d_lv_r_; }
@@ -148,8 +148,9 @@ class BasicGaussianMixtureBelief {
   /// The reference's offset regulariser L_off = mean over rows and K of KL(N(dmu, dvar) || b_r),
   /// log dvar clamped to [-20, 2], b_r constant (docs/algorithm.md §3.5). Accumulates the offset network's
   /// gradients; returns the loss.
-  double offset_loss_and_gradients(ConstMatrixRef<S> h, ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r) {
-    offset_from(offset_net_.forward(h));
+  double offset_loss_and_gradients(ConstMatrixRef<S> h, ConstMatrixRef<S> mu_r, ConstMatrixRef<S> lv_r,
+                                   const Compute& compute = Compute{}) {
+    offset_from(offset_net_.forward(h, compute));
     const Index n = dmu_.size();
     d_offset_.setZero(2 * k_, dmu_.cols());
     double loss = 0;
@@ -167,7 +168,7 @@ class BasicGaussianMixtureBelief {
       const bool pass = raw_log >= S(-20) && raw_log <= S(2) && dvar_active_.data()[i];
       d_offset_(k_ + row, col) = pass ? g_ld / dvar_.data()[i] : S(0);
     }
-    offset_net_.backward(d_offset_);
+    offset_net_.backward(d_offset_, compute);
     return loss / double(n);
   }
 

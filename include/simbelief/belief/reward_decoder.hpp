@@ -80,28 +80,28 @@ class BasicRewardDecoder {
 
   /// Naive decoder on pairs given as columns: z (K x n), next_obs (d_o x n) -> r_hat (1 x n), with
   /// the plain (unsplit) first layer. Inference buffers only.
-  const Matrix<S>& predict(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs) {
+  const Matrix<S>& predict(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs, const Compute& compute = Compute{}) {
     const Index E = embedding();
     input_.resize(latent_ + E, z.cols());
     input_.topRows(latent_) = z;
-    if (E > 0) input_.bottomRows(E) = extractor_.front().predict(next_obs);
+    if (E > 0) input_.bottomRows(E) = extractor_.front().predict(next_obs, compute);
     detail::dense_forward<S>(detail::ConstMap<S>(first_.data(), width(), latent_ + E), bias(), input_,
-                             Activation::relu, first_out_);
-    return rest_.predict(first_out_);
+                             Activation::relu, first_out_, compute);
+    return rest_.predict(first_out_, compute);
   }
 
   /// Factorised reconstruction sum over all sequences: sum_s sum_t sum_j w_{t,j} (r_hat(z_t, o'_j) - r_j)^2
   /// for beliefs z (K x (T+1)S) and transitions next_obs (d_o x T*S), rewards (1 x T*S), all with
   /// column t*S + s. No gradients, training caches untouched.
   double pair_loss(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> rewards, Index sequences,
-                   RewardDecoding decoding) {
-    return run_pairs(z, next_obs, rewards, sequences, decoding, false, S(0));
+                   RewardDecoding decoding, const Compute& compute = Compute{}) {
+    return run_pairs(z, next_obs, rewards, sequences, decoding, false, S(0), compute);
   }
   /// As pair_loss, and accumulates the parameter gradients of `scale * sum`; dL/dz is then in
   /// latent_gradient(). Returns the unscaled sum.
   double pair_loss_and_gradients(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> rewards,
-                                 Index sequences, RewardDecoding decoding, S scale) {
-    return run_pairs(z, next_obs, rewards, sequences, decoding, true, scale);
+                                 Index sequences, RewardDecoding decoding, S scale, const Compute& compute = Compute{}) {
+    return run_pairs(z, next_obs, rewards, sequences, decoding, true, scale, compute);
   }
   const Matrix<S>& latent_gradient() const noexcept { return dz_; }  ///< K x (T+1)S, time-major
 
@@ -115,7 +115,7 @@ class BasicRewardDecoder {
       for (Index j = 0; j < T; ++j) obs.col(j) = next_obs.col(j * sequences + s);
       for (Index t = 0; t <= T; ++t) {
         zs.colwise() = z.col(t * sequences + s);
-        const Matrix<S>& r = predict(zs, obs);
+        const Matrix<S>& r = predict(zs, obs, Compute{});
         const bool past = decoding == RewardDecoding::past_only;
         for (Index j = 0; j < (past ? t : T); ++j) {
           const double e = double(r(0, j)) - double(rewards(0, j * sequences + s));
@@ -189,7 +189,8 @@ class BasicRewardDecoder {
   const S* bias() const { return first_.data() + width() * (latent_ + embedding()); }
 
   double run_pairs(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> rewards, Index sequences,
-                   RewardDecoding decoding, bool gradients, S scale) {
+                   RewardDecoding decoding, bool gradients, S scale, const Compute& compute) {
+    const ProductPrecision precision = compute.products();
     const Index Sq = sequences, T = next_obs.cols() / Sq, K = latent_, E = embedding(), H1 = width();
     SIMBELIEF_ASSERT(T > 0 && next_obs.cols() == T * Sq && z.rows() == K && z.cols() == (T + 1) * Sq &&
                          rewards.cols() == T * Sq && next_obs.rows() == obs_,
@@ -208,13 +209,13 @@ class BasicRewardDecoder {
     // The split first layer: A = W_z Z once per belief, B = W_e E + b1 once per position.
     const detail::ConstMap<S> w_z(first_.data(), H1, K), w_e(first_.data() + H1 * K, H1, E);
     a_.resize(H1, (T + 1) * Sq);
-    detail::gemm_assign(a_, w_z, zs_);
+    detail::gemm_assign(a_, w_z, zs_, precision);
     b_.resize(H1, T * Sq);
     b_.colwise() = Eigen::Map<const Vector<S>>(bias(), H1);
     const Matrix<S>* e = nullptr;
     if (E > 0) {
-      e = gradients ? &extractor_.front().forward(obs_seq_) : &extractor_.front().predict(obs_seq_);
-      detail::gemm_accumulate(b_, w_e, *e);
+      e = gradients ? &extractor_.front().forward(obs_seq_, compute) : &extractor_.front().predict(obs_seq_, compute);
+      detail::gemm_accumulate(b_, w_e, *e, precision);
     }
     if (gradients) {
       da_.setZero(H1, a_.cols());
@@ -257,12 +258,12 @@ class BasicRewardDecoder {
         target_.rightCols(N - col).setZero();
         weight_.rightCols(N - col).setZero();
       }
-      const Matrix<S>& out = gradients ? rest_.forward(pairs_) : rest_.predict(pairs_);
+      const Matrix<S>& out = gradients ? rest_.forward(pairs_, compute) : rest_.predict(pairs_, compute);
       residual_ = out - target_;
       sum += double((weight_.array() * residual_.array().square()).sum());
       if (!gradients) continue;
       residual_.array() *= (S(2) * scale) * weight_.array();  // now dL/dr_hat
-      const Matrix<S>& d_pairs = rest_.backward(residual_);
+      const Matrix<S>& d_pairs = rest_.backward(residual_, compute);
       d_pre_.resize(H1, N);
       for (const Run& r : runs_) {
         d_pre_.middleCols(r.col, r.len) =
@@ -271,27 +272,28 @@ class BasicRewardDecoder {
         db_.middleCols(r.b, r.len) += d_pre_.middleCols(r.col, r.len);
       }
     }
-    if (gradients) first_layer_backward(e, T, Sq);
+    if (gradients) first_layer_backward(e, T, Sq, compute);
     return sum;
   }
 
-  void first_layer_backward(const Matrix<S>* e, Index T, Index Sq) {
+  void first_layer_backward(const Matrix<S>* e, Index T, Index Sq, const Compute& compute) {
+    const ProductPrecision precision = compute.products();
     const Index K = latent_, E = embedding(), H1 = width();
     detail::MutableMap<S> g_wz(first_grad_.data(), H1, K), g_we(first_grad_.data() + H1 * K, H1, E);
     Eigen::Map<Vector<S>> g_b(first_grad_.data() + H1 * (K + E), H1);
-    detail::gemm_accumulate(g_wz, da_, zs_.transpose());
+    detail::gemm_accumulate(g_wz, da_, zs_.transpose(), precision);
     g_b.noalias() += db_.rowwise().sum();
     const detail::ConstMap<S> w_z(first_.data(), H1, K), w_e(first_.data() + H1 * K, H1, E);
     dzs_.resize(K, zs_.cols());
-    detail::gemm_assign(dzs_, w_z.transpose(), da_);
+    detail::gemm_assign(dzs_, w_z.transpose(), da_, precision);
     dz_.resize(K, zs_.cols());
     for (Index s = 0; s < Sq; ++s)
       for (Index t = 0; t <= T; ++t) dz_.col(t * Sq + s) = dzs_.col(s * (T + 1) + t);
     if (E > 0) {
-      detail::gemm_accumulate(g_we, db_, e->transpose());
+      detail::gemm_accumulate(g_we, db_, e->transpose(), precision);
       de_.resize(E, db_.cols());
-      detail::gemm_assign(de_, w_e.transpose(), db_);
-      extractor_.front().backward_parameters(de_);
+      detail::gemm_assign(de_, w_e.transpose(), db_, precision);
+      extractor_.front().backward_parameters(de_, compute);
     }
   }
 

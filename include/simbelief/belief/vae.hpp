@@ -144,14 +144,18 @@ class VAE {
         decoder_(encoder_.latent_dim(), dims.obs, config_.decoder, rng) {}
 
   /// The ELBO loss of the batch; accumulates its gradients into every block.
-  ElboStats loss_and_gradients(const SequenceBatch<S>& batch, Rng& rng) { return run(batch, rng, Mode::gradients); }
+  ElboStats loss_and_gradients(const SequenceBatch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
+    return run(batch, rng, Mode::gradients, compute);
+  }
   /// The same value with the same Rng consumption, without gradients.
-  double loss(const SequenceBatch<S>& batch, Rng& rng) { return run(batch, rng, Mode::value).total; }
+  double loss(const SequenceBatch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
+    return run(batch, rng, Mode::value, compute).total;
+  }
   /// The same value, decoding every (t, j) pair with the plain first layer: the test oracle (slow).
   double naive_loss(const SequenceBatch<S>& batch, Rng& rng)
     requires requires(Decoder d, ConstMatrixRef<S> m, Index n, Decoding c) { d.naive_pair_loss(m, m, m, n, c); }
   {
-    return run(batch, rng, Mode::naive).total;
+    return run(batch, rng, Mode::naive, Compute{}).total;
   }
 
   std::size_t num_parameter_blocks() const noexcept {
@@ -194,12 +198,12 @@ class VAE {
     return c;
   }
 
-  ElboStats run(const SequenceBatch<S>& batch, Rng& rng, Mode mode) {
+  ElboStats run(const SequenceBatch<S>& batch, Rng& rng, Mode mode, const Compute& compute) {
     const Index Sq = batch.sequences;
     SIMBELIEF_ASSERT(Sq > 0 && batch.steps > 0 && batch.next_obs.cols() == batch.steps * Sq,
                      "VAE: batch shape does not match its steps and sequences");
     const Matrix<S> none;  // no resets inside a meta-episode
-    encoder_.encode_sequence(batch.actions, batch.next_obs, batch.rewards, Sq, none);
+    encoder_.encode_sequence(batch.actions, batch.next_obs, batch.rewards, Sq, none, compute);
     const Matrix<S>& mean = encoder_.mean();
     const Matrix<S>& logvar = encoder_.logvar();
     eps_.resize(mean.rows(), mean.cols());
@@ -211,9 +215,9 @@ class VAE {
     const S scale = S(1) / S(Sq);
     double rec = 0;
     if (mode == Mode::gradients)
-      rec = decoder_.pair_loss_and_gradients(z_, batch.next_obs, batch.rewards, Sq, config_.decoding, scale);
+      rec = decoder_.pair_loss_and_gradients(z_, batch.next_obs, batch.rewards, Sq, config_.decoding, scale, compute);
     else if (mode == Mode::value)
-      rec = decoder_.pair_loss(z_, batch.next_obs, batch.rewards, Sq, config_.decoding);
+      rec = decoder_.pair_loss(z_, batch.next_obs, batch.rewards, Sq, config_.decoding, compute);
     else if constexpr (requires { decoder_.naive_pair_loss(z_, batch.next_obs, batch.rewards, Sq, config_.decoding); })
       rec = decoder_.naive_pair_loss(z_, batch.next_obs, batch.rewards, Sq, config_.decoding);
     const double kl = kl_.forward(mean, logvar, Sq);
@@ -227,7 +231,7 @@ class VAE {
     const Matrix<S>& dz = decoder_.latent_gradient();
     d_mean_ += dz;  // z = mean + exp(logvar / 2) eps
     d_logvar_.array() += S(0.5) * dz.array() * std_.array() * eps_.array();
-    encoder_.backward_sequence(d_mean_, d_logvar_);
+    encoder_.backward_sequence(d_mean_, d_logvar_, compute);
     return stats;
   }
 

@@ -4,6 +4,7 @@
 #pragma once
 #include <simbelief/core/types.hpp>
 #include <simbelief/core/batch.hpp>
+#include <simbelief/core/compute.hpp>
 #include <simbelief/core/step_result.hpp>
 
 #include <concepts>
@@ -26,25 +27,29 @@ concept HasScalarAndConfig = requires {
 /// `backward`, `zero_grad`, `input_dim`, `output_dim`, `parameters`, `gradients`, copyable.
 ///
 /// Semantic (not checked by the compiler):
-/// - `forward(x)` caches what `backward` needs; `backward(dy)` follows a `forward` on the same batch,
-///   returns dL/dx and *accumulates* dL/dtheta into `gradients()` (which `zero_grad()` clears).
+/// - `forward(x, compute)` caches what `backward` needs; `backward(dy, compute)` follows a `forward`
+///   on the same batch, returns dL/dx and *accumulates* dL/dtheta into `gradients()` (which
+///   `zero_grad()` clears). `compute` (core/compute.hpp) says where the module's products may run
+///   and at which precision; a module without products ignores it. Every call in this file that
+///   takes a Compute does so last, and the library's own models default it to `Compute{}` (this
+///   thread, float32), so `m.forward(x)` works on them too.
 /// - `parameters()` and `gradients()` are flat vectors of equal length; the optimizer updates the
 ///   former in place and the module sees the change on its next forward.
 /// - Copies are deep (a copy shares nothing), so a target network is a plain copy.
 /// - Returned references stay valid until the next call on the same object.
 ///
 /// Optional capabilities, used when present (`if constexpr (requires ...)`):
-/// `predict(x)` (forward without touching the training cache), `backward_input(dy)` (dL/dx only, no
-/// parameter gradients: frozen critics in the actor step), `backward_parameters(dy)` (parameter
-/// gradients only), `serialize(Archive&)`.
+/// `predict(x, compute)` (forward without touching the training cache), `backward_input(dy,
+/// compute)` (dL/dx only, no parameter gradients: frozen critics in the actor step),
+/// `backward_parameters(dy, compute)` (parameter gradients only), `serialize(Archive&)`.
 ///
 /// Models: BasicLinear, BasicMLP, BasicLayerNorm, BasicBatchNorm1d.
 template <class M>
 concept Module = HasScalarAndConfig<M> && std::copyable<M> &&
     std::constructible_from<M, Index, Index, typename M::Config, Rng&> &&
-    requires(M m, const M cm, ConstMatrixRef<typename M::Scalar> x) {
-      { m.forward(x) } -> std::same_as<const Matrix<typename M::Scalar>&>;
-      { m.backward(x) } -> std::same_as<const Matrix<typename M::Scalar>&>;
+    requires(M m, const M cm, ConstMatrixRef<typename M::Scalar> x, const Compute& compute) {
+      { m.forward(x, compute) } -> std::same_as<const Matrix<typename M::Scalar>&>;
+      { m.backward(x, compute) } -> std::same_as<const Matrix<typename M::Scalar>&>;
       m.zero_grad();
       { cm.input_dim() } -> std::same_as<Index>;
       { cm.output_dim() } -> std::same_as<Index>;
@@ -64,18 +69,20 @@ concept HasHiddenState = requires { typename T::State; };
 /// and, where it is 0 at (t, b), the hidden state is zeroed *before* step t consumes its input
 /// (the reference's reset-before-encode rule). `backward_sequence(dH)` takes dL/dH for all T+1
 /// states, runs back-propagation through time, accumulates parameter gradients and returns dL/dx.
-/// `step(x, state)` is the single-step acting mode (no cache, no gradients).
+/// `step(x, state)` is the single-step acting mode (no cache, no gradients). Each takes a trailing
+/// Compute (see Module).
 ///
 /// Not a refinement of Module: a sequence needs its batch size, which `forward(x)` cannot carry.
 /// Models: BasicGRU.
 template <class R>
 concept RecurrentModule = HasScalarAndConfig<R> && HasHiddenState<R> && std::copyable<R> &&
     std::constructible_from<R, Index, Index, typename R::Config, Rng&> &&
-    requires(R r, const R cr, ConstMatrixRef<typename R::Scalar> x, Index batch, typename R::State& state) {
+    requires(R r, const R cr, ConstMatrixRef<typename R::Scalar> x, Index batch, typename R::State& state,
+             const Compute& compute) {
       { cr.initial_state(batch) } -> std::same_as<typename R::State>;
-      { r.step(x, state) } -> std::same_as<const Matrix<typename R::Scalar>&>;
-      { r.forward_sequence(x, batch, x) } -> std::same_as<const Matrix<typename R::Scalar>&>;
-      { r.backward_sequence(x) } -> std::same_as<const Matrix<typename R::Scalar>&>;
+      { r.step(x, state, compute) } -> std::same_as<const Matrix<typename R::Scalar>&>;
+      { r.forward_sequence(x, batch, x, compute) } -> std::same_as<const Matrix<typename R::Scalar>&>;
+      { r.backward_sequence(x, compute) } -> std::same_as<const Matrix<typename R::Scalar>&>;
       r.zero_grad();
       { cr.input_dim() } -> std::same_as<Index>;
       { cr.hidden_dim() } -> std::same_as<Index>;
@@ -98,15 +105,16 @@ struct PolicySample {
 ///   reparameterisation; returns dL/dobs.
 /// - `sample_detached(obs, rng)` samples without touching the cache (bootstrap targets, acting).
 /// - `mean_action(obs)` is the deterministic action used in evaluation.
+/// Each takes a trailing Compute (see Module).
 /// Models: TanhGaussianPolicy.
 template <class P>
 concept StochasticPolicy = HasScalarAndConfig<P> && std::copyable<P> &&
     std::constructible_from<P, Dims, typename P::Config, Rng&> &&
-    requires(P p, const P cp, ConstMatrixRef<typename P::Scalar> m, Rng& rng) {
-      { p.sample(m, rng) } -> std::same_as<const PolicySample<typename P::Scalar>&>;
-      { p.sample_detached(m, rng) } -> std::same_as<const PolicySample<typename P::Scalar>&>;
-      { p.backward(m, m) } -> std::same_as<const Matrix<typename P::Scalar>&>;
-      { p.mean_action(m) } -> std::same_as<const Matrix<typename P::Scalar>&>;
+    requires(P p, const P cp, ConstMatrixRef<typename P::Scalar> m, Rng& rng, const Compute& compute) {
+      { p.sample(m, rng, compute) } -> std::same_as<const PolicySample<typename P::Scalar>&>;
+      { p.sample_detached(m, rng, compute) } -> std::same_as<const PolicySample<typename P::Scalar>&>;
+      { p.backward(m, m, compute) } -> std::same_as<const Matrix<typename P::Scalar>&>;
+      { p.mean_action(m, compute) } -> std::same_as<const Matrix<typename P::Scalar>&>;
       p.zero_grad();
       { p.parameters() } -> std::same_as<Vector<typename P::Scalar>&>;
       { p.gradients() } -> std::same_as<Vector<typename P::Scalar>&>;
@@ -122,15 +130,16 @@ concept StochasticPolicy = HasScalarAndConfig<P> && std::copyable<P> &&
 /// - `min_target_q(obs, act)` is min(Q1', Q2') of the target copies (1 x B), without caching.
 /// - `soft_update(tau)`: theta' <- (1 - tau) theta' + tau theta for both targets.
 /// - `parameters(i)` / `gradients(i)` for critic i in {0, 1}.
+/// The passes take a trailing Compute (see Module).
 /// Models: TwinCritic.
 template <class C>
 concept TwinQFunction = HasScalarAndConfig<C> && std::copyable<C> &&
     std::constructible_from<C, Dims, typename C::Config, Rng&> &&
-    requires(C c, ConstMatrixRef<typename C::Scalar> m, typename C::Scalar tau, int i) {
-      { c.forward(m, m) } -> std::same_as<const Matrix<typename C::Scalar>&>;
-      c.backward(m);
-      { c.backward_action(m) } -> std::same_as<const Matrix<typename C::Scalar>&>;
-      { c.min_target_q(m, m) } -> std::same_as<const Matrix<typename C::Scalar>&>;
+    requires(C c, ConstMatrixRef<typename C::Scalar> m, typename C::Scalar tau, int i, const Compute& compute) {
+      { c.forward(m, m, compute) } -> std::same_as<const Matrix<typename C::Scalar>&>;
+      c.backward(m, compute);
+      { c.backward_action(m, compute) } -> std::same_as<const Matrix<typename C::Scalar>&>;
+      { c.min_target_q(m, m, compute) } -> std::same_as<const Matrix<typename C::Scalar>&>;
       c.soft_update(tau);
       c.zero_grad();
       { c.parameters(i) } -> std::same_as<Vector<typename C::Scalar>&>;
@@ -201,14 +210,15 @@ concept ParameterBlocks = requires(C c, const C cc, std::size_t i) {
 ///   leaves dL/dz (already scaled) in `latent_gradient()`. `pair_loss(...)` is the same value without
 ///   gradients (same random draws: none). `decoding` is the decoder's pairing rule (RewardDecoding).
 /// - Parameter blocks (ParameterBlocks) for the VAE's optimizer.
+/// Both losses take a trailing Compute (see Module).
 /// Optional: `naive_pair_loss(...)` (a slow oracle for tests, used by VAE::naive_loss).
 template <class D, class Decoding = typename D::Decoding>
 concept SequenceRewardDecoder = HasScalarAndConfig<D> && ParameterBlocks<D> && std::copyable<D> &&
     std::constructible_from<D, Index, Index, typename D::Config, Rng&> &&
     requires(D d, const D cd, ConstMatrixRef<typename D::Scalar> m, Index n, Decoding decoding,
-             typename D::Scalar scale) {
-      { d.pair_loss_and_gradients(m, m, m, n, decoding, scale) } -> std::same_as<double>;
-      { d.pair_loss(m, m, m, n, decoding) } -> std::same_as<double>;
+             typename D::Scalar scale, const Compute& compute) {
+      { d.pair_loss_and_gradients(m, m, m, n, decoding, scale, compute) } -> std::same_as<double>;
+      { d.pair_loss(m, m, m, n, decoding, compute) } -> std::same_as<double>;
       { cd.latent_gradient() } -> std::same_as<const Matrix<typename D::Scalar>&>;
     };
 
@@ -225,21 +235,22 @@ concept SequenceRewardDecoder = HasScalarAndConfig<D> && ParameterBlocks<D> && s
 ///   a)`, `predict_inverse(g, z, g', z')`.
 /// - Parameter blocks, each tagged with the model it belongs to by `block_part(i)` (DynamicsPart),
 ///   so that the learner gives g, T_l/R_l and I_l their own optimizers.
+/// The passes take a trailing Compute (see Module).
 template <class D>
 concept LatentDynamicsModel = HasScalarAndConfig<D> && ParameterBlocks<D> &&
     std::constructible_from<D, Dims, Index, typename D::Config, Rng&> &&
     requires(D d, const D cd, typename D::Config config, ConstMatrixRef<typename D::Scalar> m,
-             Matrix<typename D::Scalar>& out, std::size_t i) {
+             Matrix<typename D::Scalar>& out, std::size_t i, const Compute& compute) {
       config.inverse_weight = 0.0;
-      d.encode_states(m, m);
-      { d.loss_and_gradients_encoded(m, m, m, m).total } -> std::convertible_to<double>;
+      d.encode_states(m, m, compute);
+      { d.loss_and_gradients_encoded(m, m, m, m, compute).total } -> std::convertible_to<double>;
       { cd.grad_z() } -> std::same_as<const Matrix<typename D::Scalar>&>;
       { cd.grad_z_next() } -> std::same_as<const Matrix<typename D::Scalar>&>;
       { cd.encoded_state() } -> std::same_as<const Matrix<typename D::Scalar>&>;
       { cd.encoded_next_state() } -> std::same_as<const Matrix<typename D::Scalar>&>;
-      d.predict_transition(m, m, m, out, out);
-      { d.predict_reward(m, m, m) } -> std::same_as<const Matrix<typename D::Scalar>&>;
-      { d.predict_inverse(m, m, m, m) } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      d.predict_transition(m, m, m, out, out, compute);
+      { d.predict_reward(m, m, m, compute) } -> std::same_as<const Matrix<typename D::Scalar>&>;
+      { d.predict_inverse(m, m, m, m, compute) } -> std::same_as<const Matrix<typename D::Scalar>&>;
       cd.block_part(i);
     };
 
@@ -255,19 +266,21 @@ concept LatentDynamicsModel = HasScalarAndConfig<D> && ParameterBlocks<D> &&
 ///   `mean()` and `log_variance()` (K x N).
 /// - `offset_loss_and_gradients(h, mu_r, lv_r)`: the offset network's own loss (paper eq. 9 as the
 ///   reference trains it), accumulating its gradients.
+/// Each takes a trailing Compute (see Module).
 template <class B>
 concept MixtureBelief = HasScalarAndConfig<B> && ParameterBlocks<B> &&
     std::constructible_from<B, Index, Index, typename B::Config, Rng&> &&
-    requires(B b, const B cb, typename B::Config config, ConstMatrixRef<typename B::Scalar> m) {
+    requires(B b, const B cb, typename B::Config config, ConstMatrixRef<typename B::Scalar> m,
+             const Compute& compute) {
       config.weight_specific = 1.0;
       config.weight_latent = 0.0;
       config.offset;
-      b.combine(m, m, m, m, m);
-      b.predict(m, m, m, m, m);
-      b.backward(m, m);
+      b.combine(m, m, m, m, m, compute);
+      b.predict(m, m, m, m, m, compute);
+      b.backward(m, m, compute);
       { cb.mean() } -> std::same_as<const Matrix<typename B::Scalar>&>;
       { cb.log_variance() } -> std::same_as<const Matrix<typename B::Scalar>&>;
-      { b.offset_loss_and_gradients(m, m, m) } -> std::same_as<double>;
+      { b.offset_loss_and_gradients(m, m, m, compute) } -> std::same_as<double>;
     };
 
 /// Statistics a learner reports per update, which the trainer averages and maximises over an
@@ -282,15 +295,16 @@ concept UpdateStatistics = std::default_initializable<T> && std::copyable<T> &&
       keep_maxima(t, ct);
     };
 
-/// The critic step that the trainer hands to a learner's update, e.g. MetaTrainer's. `run(true)`
-/// runs the SAC critic step and returns dL_Q/dx, the critics' loss gradient with respect to the
-/// agent input x (agent_input_dim x B); `run(false)` runs it without that gradient (the returned
-/// matrix is then unspecified). A learner calls `run` exactly once per update, at any point before it
-/// returns, and may run it on another core beside its own work when `may_run_beside()` says so (the
-/// step reads the batch's agent inputs, writes only the agent, and has its own random stream).
+/// The critic step that the trainer hands to a learner's update, e.g. MetaTrainer's. `run(true,
+/// compute)` runs the SAC critic step and returns dL_Q/dx, the critics' loss gradient with respect
+/// to the agent input x (agent_input_dim x B); `run(false, compute)` runs it without that gradient
+/// (the returned matrix is then unspecified). A learner calls `run` exactly once per update, at any
+/// point before it returns, and may run it on another core beside its own work when
+/// `may_run_beside()` says so (the step reads the batch's agent inputs, writes only the agent, and
+/// has its own random stream); it then passes `compute.without_lane()`.
 template <class C, class S>
-concept CriticStep = requires(C c, const C cc, bool input_gradient) {
-  { c.run(input_gradient) } -> std::same_as<const Matrix<S>&>;
+concept CriticStep = requires(C c, const C cc, bool input_gradient, const Compute& compute) {
+  { c.run(input_gradient, compute) } -> std::same_as<const Matrix<S>&>;
   { cc.may_run_beside() } -> std::same_as<bool>;
 };
 
@@ -298,7 +312,7 @@ namespace detail {
 /// The least type that models CriticStep, for checking learners against BeliefLearner.
 template <class S>
 struct CriticStepArchetype {
-  const Matrix<S>& run(bool);
+  const Matrix<S>& run(bool, const Compute&);
   bool may_run_beside() const;
 };
 }  // namespace detail
@@ -321,14 +335,14 @@ struct CriticStepArchetype {
 /// (SimBelief's B8 quirk); the trainer calls it where its `fix_eval_prior` is false.
 ///
 /// Training (one RL update on a batch of stored rows laid out task-major, `tasks` blocks of
-/// `per_task` rows):
+/// `per_task` rows; each call takes a trailing Compute, the trainer's ExecutionContext's):
 /// 1. `prepare_agent_batch(stored, agent_batch)`: x, x' and everything else the critic step reads
 ///    (action, reward, terminal), from the stored rows.
 /// 2. `update(stored, tasks, per_task, rng, critic)`: the learner's own step; it runs the critic
 ///    step (CriticStep) exactly once inside, wherever its gradient routing needs it. Returns
 ///    `UpdateStats` (UpdateStatistics).
 /// 3. `rebuild_actor_input(stored, x)`: x for the actor step, after the learner's step.
-/// Sequences (the VAE side): `sequence_update(sequences, rng)` on whole meta-episodes, returning
+/// Sequences (the VAE side): `sequence_update(sequences, rng, compute)` on whole meta-episodes, returning
 /// `SequenceStats` (UpdateStatistics). It touches nothing that the RL-side calls read, so the
 /// trainer may run it on another thread beside the RL updates.
 /// Checkpoints: `serialize(archive)` with every trained parameter and optimizer moment.
@@ -340,35 +354,37 @@ concept BeliefLearner = HasScalarAndConfig<L> &&
     requires(L l, const L cl, typename L::ActingState& state, ConstMatrixRef<typename L::Scalar> m,
              Matrix<typename L::Scalar>& out, const Batch<typename L::Scalar>& stored,
              Batch<typename L::Scalar>& agent_batch, const SequenceBatch<typename L::Scalar>& sequences,
-             detail::CriticStepArchetype<typename L::Scalar>& critic, Index n, bool flag, Rng& rng) {
+             detail::CriticStepArchetype<typename L::Scalar>& critic, Index n, bool flag, Rng& rng,
+             const Compute& compute) {
       { cl.agent_input_dim() } -> std::same_as<Index>;
       { cl.stored_dim() } -> std::same_as<Index>;
       l.begin_meta_episode(state);
       l.observe(m, m, m, flag, state);
       l.agent_input(m, state, out);
       l.store_row(m, state, out);
-      l.prepare_agent_batch(stored, agent_batch);
-      { l.update(stored, n, n, rng, critic) } -> std::same_as<typename L::UpdateStats>;
-      l.rebuild_actor_input(stored, out);
-      { l.sequence_update(sequences, rng) } -> std::same_as<typename L::SequenceStats>;
+      l.prepare_agent_batch(stored, agent_batch, compute);
+      { l.update(stored, n, n, rng, critic, compute) } -> std::same_as<typename L::UpdateStats>;
+      l.rebuild_actor_input(stored, out, compute);
+      { l.sequence_update(sequences, rng, compute) } -> std::same_as<typename L::SequenceStats>;
     };
 
 /// What MetaTrainer needs of its agent, e.g. SAC: constructed from (Dims of the agent input and the
 /// action, Config, Rng&); `policy()` (a StochasticPolicy) for acting; the critic step on a batch of
-/// agent inputs (`update_critic(batch, rng, stats, input_gradient)`, with dL_Q/dx then in
-/// `critic_obs_gradient()`); the actor step on x (`update_actor(x, rng, stats)`); a learning-rate
-/// scale for schedules. `Stats` is what the steps fill.
-/// Optional: `begin_actor_update(x, rng)` and `finish_actor_update(x, stats)`, the actor step in two
-/// parts (the draws, then the rest), so that the trainer can draw the next batch beside the second.
+/// agent inputs (`update_critic(batch, rng, stats, input_gradient, compute)`, with dL_Q/dx then in
+/// `critic_obs_gradient()`); the actor step on x (`update_actor(x, rng, stats, input_gradient,
+/// compute)`); a learning-rate scale for schedules. `Stats` is what the steps fill.
+/// Optional: `begin_actor_update(x, rng, compute)` and `finish_actor_update(x, stats,
+/// input_gradient, compute)`, the actor step in two parts (the draws, then the rest), so that the
+/// trainer can draw the next batch beside the second.
 template <class A>
 concept MetaTrainerAgent = HasScalarAndConfig<A> && requires { typename A::Stats; } &&
     std::constructible_from<A, Dims, typename A::Config, Rng&> &&
     requires(A a, const Batch<typename A::Scalar>& batch, ConstMatrixRef<typename A::Scalar> x, Rng& rng,
-             typename A::Stats& stats, bool flag, double scale) {
+             typename A::Stats& stats, bool flag, double scale, const Compute& compute) {
       requires StochasticPolicy<std::remove_cvref_t<decltype(a.policy())>>;
-      a.update_critic(batch, rng, stats, flag);
+      a.update_critic(batch, rng, stats, flag, compute);
       { a.critic_obs_gradient() } -> std::convertible_to<const Matrix<typename A::Scalar>&>;
-      a.update_actor(x, rng, stats);
+      a.update_actor(x, rng, stats, flag, compute);
       a.set_learning_rate_scale(scale);
     };
 

@@ -2,12 +2,13 @@
 /// @file
 /// @brief ExecutionContext: how many threads the library's work may use and at which precision its
 /// float products run, as one explicit object that the trainer owns and a user may create for any
-/// component (e.g. SAC::update outside a trainer).
+/// component (e.g. SAC::update outside a trainer); it hands out the Compute that every call takes.
 #pragma once
+#include <simbelief/core/compute.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/detail/lanes.hpp>
-#include <simbelief/detail/product_precision.hpp>
+#include <simbelief/detail/product_precision.hpp>  // bf16_products_available
 
 #include <memory>
 #include <utility>
@@ -24,17 +25,20 @@ struct ExecutionConfig {
   ProductPrecision products = ProductPrecision::float32;
 };
 
-/// How work is spread over threads, and the products' precision, for the calls run inside it.
+/// How work is spread over threads, and the products' precision, for the calls given its Compute.
 ///
-/// With `threads` = 1 everything runs on the calling thread. With 2 or more, `run(f)` gives f one
-/// product lane: each large product is cut in two halves (disjoint output columns or rows) that run
-/// side by side, and a component may run an independent step beside its own (the trainer's critic
-/// step beside the latent step); and `run_beside(side, main)` runs a long side job (the trainer's VAE
-/// updates) on a worker of its own while `main` runs here. The cuts are two-way, so threads beyond 2
-/// give the same bits and, today, no further speed-up (docs/benchmarks.md says how the design would
-/// spread over N cores). Calls made outside `run` see neither the lanes nor the precision.
+/// `compute()` is the Compute to hand to a component's calls (e.g. `sac.update(batch, rng,
+/// context.compute())`). With `threads` = 1 it runs everything on the calling thread. With 2 or
+/// more it carries one product lane: each large product is cut in two halves (disjoint output
+/// columns or rows) that run side by side, and a component may run an independent step beside its
+/// own (the trainer's critic step beside the latent step). `run_beside(side, main)` runs a long
+/// side job (the trainer's VAE updates) on a worker of its own while `main` runs here. The cuts are
+/// two-way, so threads beyond 2 give the same bits and, today, no further speed-up
+/// (docs/execution.md says how the design would spread over N cores). A call given `Compute{}`
+/// (every call's default) uses neither the lane nor the precision.
 ///
-/// Not copyable (it owns threads); one context serves one caller at a time.
+/// Not copyable (it owns threads); one context serves one caller at a time, and the Computes it
+/// hands out are valid while it lives.
 class ExecutionContext {
  public:
   static constexpr Index max_threads = 256;
@@ -56,19 +60,17 @@ class ExecutionContext {
   ProductPrecision products() const noexcept { return config_.products; }
   const ExecutionConfig& config() const noexcept { return config_; }
 
-  /// Runs f() on this thread with the context's product lane and precision bound for its duration.
-  template <class F>
-  decltype(auto) run(F&& f) {
+  /// The Compute of this context for calls made on the calling thread: its product lane (threads >
+  /// 1; started on the first call) and its product precision.
+  Compute compute() {
     if (config_.threads > 1 && !product_lane_) product_lane_ = std::make_unique<detail::WorkerLane>();
-    detail::LaneScope lane(config_.threads > 1 ? product_lane_.get() : nullptr);
-    detail::ProductPrecisionScope precision(config_.products);
-    return std::forward<F>(f)();
+    return detail::ComputeAccess::make(config_.threads > 1 ? product_lane_.get() : nullptr, config_.products);
   }
 
   /// Runs side() on the context's side worker while main() runs here (threads > 1), else main() then
-  /// side(). The side job runs with float32 products and no product lane (its own products run
-  /// whole); it must write state disjoint from main's and use its own random stream, so that the
-  /// order cannot change a bit. Rethrows what either threw.
+  /// side(). The side job must give its calls a Compute without this context's lane (e.g.
+  /// `Compute{}`, as the trainer's VAE updates do), write state disjoint from main's and use its own
+  /// random stream, so that the order cannot change a bit. Rethrows what either threw.
   template <class Side, class Main>
   void run_beside(Side&& side, Main&& main) {
     if (config_.threads <= 1) {
@@ -77,11 +79,7 @@ class ExecutionContext {
       return;
     }
     if (!side_worker_) side_worker_ = std::make_unique<detail::WorkerLane>();
-    auto job = [&] {
-      detail::LaneScope no_lane(nullptr);
-      detail::ProductPrecisionScope float_products(ProductPrecision::float32);
-      side();
-    };
+    auto job = [&] { side(); };
     while (!side_worker_->try_claim()) {}  // idle between calls: only this context posts to it
     side_worker_->post(job);
     try {

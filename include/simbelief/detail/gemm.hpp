@@ -2,7 +2,7 @@
 /// @file
 /// @brief Private: matrix products that never touch the heap, on our own AVX-512 float kernel where
 /// the build has AVX-512F (own_gemm, gemm_kernel.hpp) and on Eigen's GEMM otherwise; on bfloat16
-/// operands (bf16_gemm, gemm_bf16.hpp) where the thread's ProductPrecision asks for it and the
+/// operands (bf16_gemm, gemm_bf16.hpp) where the caller's ProductPrecision asks for it and the
 /// build has AVX512-BF16. This header holds the entry points that pick the path.
 ///
 /// Eigen's GEMM takes its packing scratch from the heap once a block exceeds
@@ -38,10 +38,12 @@ inline S fused_multiply_add(S a, S b, S c) {
 /// Runs dst (+)= lhs * rhs on our own kernel (own_gemm, or bf16_gemm at bfloat16 precision) where it
 /// applies: float, AVX-512F, operands with direct access, a column-major destination with contiguous
 /// columns, at least 4 rows (fewer leave most of each 16-lane vector idle; Eigen is faster there) and
-/// k >= 1, with `epilogue` fused into its stores. False otherwise.
+/// k >= 1, with `epilogue` fused into its stores. False otherwise. `precision` picks bf16_gemm
+/// where this build has it (elsewhere every product is float32).
 template <class Dst, class Lhs, class Rhs>
 bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unused]] const Eigen::MatrixBase<Lhs>& lhs,
                       [[maybe_unused]] const Eigen::MatrixBase<Rhs>& rhs, [[maybe_unused]] bool assign,
+                      [[maybe_unused]] ProductPrecision precision,
                       [[maybe_unused]] const ProductEpilogue& epilogue = {}) {
 #if defined(SIMBELIEF_DETAIL_OWN_GEMM)
   if constexpr (std::is_same_v<typename Dst::Scalar, float> && own_gemm::direct_access<Dst> &&
@@ -50,7 +52,7 @@ bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unus
     const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
     if (m >= 4 && n >= 1 && k >= 1 && dst.derived().innerStride() == 1) {
 #if defined(SIMBELIEF_DETAIL_BF16_GEMM)
-      if (thread_product_precision() == ProductPrecision::bfloat16) {
+      if (precision == ProductPrecision::bfloat16) {
         bf16_gemm::accumulate(m, n, k, own_gemm::view_of(lhs.derived()), own_gemm::view_of(rhs.derived()),
                               dst.derived().data(), dst.derived().outerStride(), assign, epilogue);
         return true;
@@ -74,7 +76,7 @@ bool own_gemm_product([[maybe_unused]] Eigen::MatrixBase<Dst>& dst, [[maybe_unus
 /// Deterministic: equal shapes take equal paths, so equal inputs give bitwise-equal results.
 template <class Dst, class Lhs, class Rhs>
 void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs,
-                     const Eigen::MatrixBase<Rhs>& rhs) {
+                     const Eigen::MatrixBase<Rhs>& rhs, ProductPrecision precision) {
   using S = typename Dst::Scalar;
   const Index m = lhs.rows(), k = lhs.cols(), n = rhs.cols();
   if (m == 0 || n == 0 || k == 0) return;
@@ -100,7 +102,7 @@ void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& 
     }
     return;
   }
-  if (own_gemm_product(dst, lhs, rhs, false)) return;
+  if (own_gemm_product(dst, lhs, rhs, false, precision)) return;
   constexpr Index cap = Index(EIGEN_STACK_ALLOCATION_LIMIT / sizeof(S));  // elements per packed panel
   if constexpr (cap < 256) {
     dst.noalias() += lhs * rhs;  // stack scratch disabled by the user: nothing to gain by blocking
@@ -122,10 +124,11 @@ void gemm_accumulate(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& 
 
 /// dst = lhs * rhs without touching the heap (dst already has the right shape); see gemm_accumulate.
 template <class Dst, class Lhs, class Rhs>
-void gemm_assign(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs, const Eigen::MatrixBase<Rhs>& rhs) {
-  if (rhs.cols() > 1 && own_gemm_product(dst, lhs, rhs, true)) return;  // writes every element, no zero-fill
+void gemm_assign(Eigen::MatrixBase<Dst>& dst, const Eigen::MatrixBase<Lhs>& lhs, const Eigen::MatrixBase<Rhs>& rhs,
+                 ProductPrecision precision) {
+  if (rhs.cols() > 1 && own_gemm_product(dst, lhs, rhs, true, precision)) return;  // writes every element, no zero-fill
   dst.setZero();
-  gemm_accumulate(dst, lhs, rhs);
+  gemm_accumulate(dst, lhs, rhs, precision);
 }
 }  // namespace detail
 }  // namespace simbelief

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// @brief Private: float products on bfloat16 operands (bf16_gemm) on AVX512-BF16, where the
-/// thread's ProductPrecision asks for them (dispatch in gemm.hpp); stores through own_gemm's tiles.
+/// caller's ProductPrecision asks for them (dispatch in gemm.hpp); stores through own_gemm's tiles.
 #pragma once
 #include <simbelief/core/types.hpp>
 #include <simbelief/detail/gemm_kernel.hpp>

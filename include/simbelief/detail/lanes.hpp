@@ -6,11 +6,11 @@
 /// The rule that keeps results independent of the thread count: *where* work is cut depends only on
 /// the shapes, never on whether a lane is available. Kernels cut their work into two halves whose
 /// arithmetic does not depend on the cut (disjoint output columns or rows); the halves then run one
-/// after the other on one thread, or side by side on two. A lane is bound to the calling thread with
-/// LaneScope; code running on the lane itself sees no lane, so nothing nests.
+/// after the other on one thread, or side by side on two. A lane comes with the caller's Compute
+/// (core/compute.hpp); work handed to the lane gets the Compute without it, so nothing nests.
 #pragma once
+#include <simbelief/core/compute.hpp>
 #include <simbelief/detail/portability.hpp>  // cpu_relax
-#include <simbelief/detail/product_precision.hpp>
 
 #include <Eigen/Core>
 
@@ -78,7 +78,6 @@ class WorkerLane {
 
   void post_claimed(void* context, void (*invoke)(void*)) {
     context_ = context;
-    precision_ = thread_product_precision();  // the job's products run as the caller's would
     invoke_ = invoke;
     ticket_ = posted_.load() + 1;
     state_.store(posted);
@@ -99,7 +98,6 @@ class WorkerLane {
       if (stop_) return;
       int expected = posted;
       if (state_.compare_exchange_strong(expected, running)) {  // not taken back by the caller
-        thread_product_precision() = precision_;
         try {
           invoke_(context_);
         } catch (...) {
@@ -119,45 +117,28 @@ class WorkerLane {
   std::uint64_t ticket_ = 0;
   void* context_ = nullptr;
   void (*invoke_)(void*) = nullptr;
-  ProductPrecision precision_ = ProductPrecision::float32;
   std::exception_ptr error_;
   bool stop_ = false;
   std::thread thread_;
 };
 
-/// The lane bound to this thread (null: run everything here).
-inline WorkerLane*& current_lane() noexcept {
-  thread_local WorkerLane* lane = nullptr;
-  return lane;
-}
-
-/// Binds `lane` to the calling thread for the scope's lifetime.
-class LaneScope {
- public:
-  explicit LaneScope(WorkerLane* lane) noexcept : previous_(std::exchange(current_lane(), lane)) {}
-  ~LaneScope() { current_lane() = previous_; }
-  LaneScope(const LaneScope&) = delete;
-  LaneScope& operator=(const LaneScope&) = delete;
-
- private:
-  WorkerLane* previous_;
-};
-
 /// Work (multiply-adds) below which a product half is not worth a hand-over to the lane.
 inline constexpr double lane_min_work = double(1 << 18);
 
-/// Runs a side job on the bound lane (if it is idle) beside a main job here, with a gate in each:
+/// Runs a side job on the compute's lane (if it has one and it is idle) beside a main job here, with
+/// a gate in each:
 /// the lane runs side_first(), then waits until
 /// main_first() has returned here, then runs side_second(); this thread runs main_first(), opens the
 /// gate, then runs main_second(). side_second may read what main_first wrote (the gate orders it);
 /// everything else must read shared inputs and write disjoint state, with its own random stream.
 /// Without a lane the order is main_first, side_first, side_second, main_second, so the results
 /// cannot depend on it. Use it where the side job's first part is long and needs nothing from here:
-/// it starts at once instead of after main_first.
+/// it starts at once instead of after main_first. The side job's products must run with
+/// `compute.without_lane()` (the lane is then its own thread).
 template <class SideFirst, class SideSecond, class MainFirst, class MainSecond>
-void run_beside_gated(SideFirst&& side_first, SideSecond&& side_second, MainFirst&& main_first,
-                      MainSecond&& main_second) {
-  WorkerLane* lane = current_lane();
+void run_beside_gated(const Compute& compute, SideFirst&& side_first, SideSecond&& side_second,
+                      MainFirst&& main_first, MainSecond&& main_second) {
+  WorkerLane* lane = ComputeAccess::lane(compute);
   if (lane == nullptr || !lane->try_claim()) {
     main_first();
     side_first();
@@ -198,26 +179,27 @@ void run_beside_gated(SideFirst&& side_first, SideSecond&& side_second, MainFirs
   else lane->wait();
 }
 
-/// Runs `side` on the bound lane (if it is idle) while `main` runs here, else side() then main():
-/// for two jobs that read shared inputs and write disjoint state, each with its own random stream,
-/// so that the order cannot change a bit of the result. Code inside `side` sees no lane (its
-/// products run whole); `main`'s products take the lane's half again once `side` is done.
+/// Runs `side` on the compute's lane (if it has one and it is idle) while `main` runs here, else
+/// side() then main(): for two jobs that read shared inputs and write disjoint state, each with its
+/// own random stream, so that the order cannot change a bit of the result. `side`'s products must
+/// run with `compute.without_lane()` (they run whole); `main`'s may take the lane's half again once
+/// `side` is done (the lane is then idle).
 template <class Side, class Main>
-void run_beside(Side& side, Main&& main) {
-  run_beside_gated(side, [] {}, [] {}, main);  // nothing before the gate: it opens at once
+void run_beside(const Compute& compute, Side& side, Main&& main) {
+  run_beside_gated(compute, side, [] {}, [] {}, main);  // nothing before the gate: it opens at once
 }
 
-/// Runs half(0) and half(1), side by side when a lane is bound and idle and `work` is large enough,
-/// else one after the other. The halves must write disjoint data.
+/// Runs half(0) and half(1), side by side when the compute has an idle lane and `work` is large
+/// enough, else one after the other. The halves must write disjoint data.
 template <class Half>
-void run_halves(double work, Half&& half) {
-  if (current_lane() == nullptr || work < 2 * lane_min_work) {
+void run_halves(const Compute& compute, double work, Half&& half) {
+  if (!compute.has_lane() || work < 2 * lane_min_work) {
     half(0);
     half(1);
     return;
   }
   auto second = [&] { half(1); };
-  run_beside(second, [&] { half(0); });
+  run_beside(compute, second, [&] { half(0); });
 }
 
 /// Where to cut n columns in two so that each side's blocked product is cut exactly as the whole

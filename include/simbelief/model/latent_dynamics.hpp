@@ -134,38 +134,39 @@ class LatentDynamics {
   /// in grad_z() and grad_z_next(), g(o) and g(o') in encoded_state() and encoded_next_state().
   /// No allocation after the first call with a given N.
   DynamicsStats loss_and_gradients(ConstMatrixRef<S> o, ConstMatrixRef<S> a, ConstMatrixRef<S> r,
-                                   ConstMatrixRef<S> o_next, ConstMatrixRef<S> z, ConstMatrixRef<S> z_next) {
+                                   ConstMatrixRef<S> o_next, ConstMatrixRef<S> z, ConstMatrixRef<S> z_next,
+                                   const Compute& compute = Compute{}) {
     check_shapes(o, a, r, o_next, z, z_next);
-    encode_states(o, o_next);
-    return loss_and_gradients_encoded(a, r, z, z_next);
+    encode_states(o, o_next, compute);
+    return loss_and_gradients_encoded(a, r, z, z_next, compute);
   }
 
   /// The first part of loss_and_gradients: the training forward of g on [o, o'], after which
   /// encoded_state() and encoded_next_state() hold g(o) and g(o'). Split off so that work which
   /// needs only g(o), g(o') and the current parameters (the bisimulation targets, through the
   /// predict paths, whose buffers are separate) can run on another thread beside the second part.
-  void encode_states(ConstMatrixRef<S> o, ConstMatrixRef<S> o_next) {
+  void encode_states(ConstMatrixRef<S> o, ConstMatrixRef<S> o_next, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(o.cols() > 0 && o.rows() == obs_dim_ && o_next.rows() == obs_dim_ && o_next.cols() == o.cols(),
                      "LatentDynamics::encode_states: o and o' must be d_o x N");
-    encode_pair(o, o_next, obs2_, g_o_, g_next_, true);  // g once on [o, o'] (a module caches one forward)
+    encode_pair(o, o_next, obs2_, g_o_, g_next_, true, compute);  // g once on [o, o'] (a module caches one forward)
   }
 
   /// The rest of loss_and_gradients, on the rows of the last encode_states.
   DynamicsStats loss_and_gradients_encoded(ConstMatrixRef<S> a, ConstMatrixRef<S> r, ConstMatrixRef<S> z,
-                                           ConstMatrixRef<S> z_next);
+                                           ConstMatrixRef<S> z_next, const Compute& compute = Compute{});
 
   /// The loss parts without gradients (predict paths only; training caches and gradients untouched).
   DynamicsStats evaluate(ConstMatrixRef<S> o, ConstMatrixRef<S> a, ConstMatrixRef<S> r, ConstMatrixRef<S> o_next,
-                         ConstMatrixRef<S> z, ConstMatrixRef<S> z_next) {
+                         ConstMatrixRef<S> z, ConstMatrixRef<S> z_next, const Compute& compute = Compute{}) {
     check_shapes(o, a, r, o_next, z, z_next);
     const Index n = o.cols();
-    encode_pair(o, o_next, p_obs2_, p_g_o_, p_g_next_, false);
-    predict_transition(p_g_o_, z, a, p_mean_, p_std_);
+    encode_pair(o, o_next, p_obs2_, p_g_o_, p_g_next_, false, compute);
+    predict_transition(p_g_o_, z, a, p_mean_, p_std_, compute);
     DynamicsStats stats;
     stats.transition = double((S(0.5) * ((p_mean_ - p_g_next_).array() / p_std_.array()).square() +
                                p_std_.array().log()).sum()) / double(n * state_dim_);
-    stats.reward = double((predict_reward(p_g_next_, z_next, a) - r).squaredNorm()) / double(n);
-    stats.inverse = double((a - predict_inverse(p_g_o_, z, p_g_next_, z_next)).cwiseAbs().sum()) /
+    stats.reward = double((predict_reward(p_g_next_, z_next, a, compute) - r).squaredNorm()) / double(n);
+    stats.inverse = double((a - predict_inverse(p_g_o_, z, p_g_next_, z_next, compute)).cwiseAbs().sum()) /
                     double(n * act_dim_);
     stats.total = stats.transition + stats.reward + config_.inverse_weight * stats.inverse;
     stats.finite = std::isfinite(stats.total);
@@ -174,8 +175,8 @@ class LatentDynamics {
 
   /// L_dyn value only (for gradient checks); see evaluate().
   double loss(ConstMatrixRef<S> o, ConstMatrixRef<S> a, ConstMatrixRef<S> r, ConstMatrixRef<S> o_next,
-              ConstMatrixRef<S> z, ConstMatrixRef<S> z_next) {
-    return evaluate(o, a, r, o_next, z, z_next).total;
+              ConstMatrixRef<S> z, ConstMatrixRef<S> z_next, const Compute& compute = Compute{}) {
+    return evaluate(o, a, r, o_next, z, z_next, compute).total;
   }
 
   /// dL_dyn/dz and dL_dyn/dz' (K x N) of the last loss_and_gradients.
@@ -187,30 +188,31 @@ class LatentDynamics {
 
   /// T_l([g_o, z], a) without gradients: mean and std_dev (F x N) are written to the caller's matrices.
   void predict_transition(ConstMatrixRef<S> g_o, ConstMatrixRef<S> z, ConstMatrixRef<S> a, Matrix<S>& mean,
-                          Matrix<S>& std_dev) {
+                          Matrix<S>& std_dev, const Compute& compute = Compute{}) {
     stack(g_o, z, p_s_);
     p_t_in_.resize(config_.augmented_embedding + config_.action_embedding, g_o.cols());
-    p_t_in_.topRows(config_.augmented_embedding) = t_state_.predict(p_s_);
-    if (t_action_) p_t_in_.bottomRows(config_.action_embedding) = t_action_->predict(a);
-    const Matrix<S>& trunk = infer(transition_, p_t_in_);
-    const Matrix<S>& raw = t_head_.predict(t_norm_ ? t_norm_->predict(trunk) : trunk);
+    p_t_in_.topRows(config_.augmented_embedding) = t_state_.predict(p_s_, compute);
+    if (t_action_) p_t_in_.bottomRows(config_.action_embedding) = t_action_->predict(a, compute);
+    const Matrix<S>& trunk = detail::predict_or_forward(transition_, p_t_in_, compute);
+    const Matrix<S>& raw = t_head_.predict(t_norm_ ? t_norm_->predict(trunk) : trunk, compute);
     mean = raw.topRows(state_dim_);
     bound_std(raw.bottomRows(state_dim_), p_sigmoid_, std_dev);
   }
   /// R_l([g_next, z_next], a) without gradients (1 x N), valid until the next predict_reward.
-  const Matrix<S>& predict_reward(ConstMatrixRef<S> g_next, ConstMatrixRef<S> z_next, ConstMatrixRef<S> a) {
+  const Matrix<S>& predict_reward(ConstMatrixRef<S> g_next, ConstMatrixRef<S> z_next, ConstMatrixRef<S> a,
+                                  const Compute& compute = Compute{}) {
     stack(g_next, z_next, p_s_);
     p_r_in_.resize(config_.augmented_embedding + config_.action_embedding, g_next.cols());
-    p_r_in_.topRows(config_.augmented_embedding) = r_state_.predict(p_s_);
-    if (r_action_) p_r_in_.bottomRows(config_.action_embedding) = r_action_->predict(a);
-    return infer(reward_, p_r_in_);
+    p_r_in_.topRows(config_.augmented_embedding) = r_state_.predict(p_s_, compute);
+    if (r_action_) p_r_in_.bottomRows(config_.action_embedding) = r_action_->predict(a, compute);
+    return detail::predict_or_forward(reward_, p_r_in_, compute);
   }
   /// I_l([g_o, z, g_next, z_next]) without gradients (d_a x N, batch statistics of this input),
   /// valid until the next predict_inverse.
   const Matrix<S>& predict_inverse(ConstMatrixRef<S> g_o, ConstMatrixRef<S> z, ConstMatrixRef<S> g_next,
-                                   ConstMatrixRef<S> z_next) {
+                                   ConstMatrixRef<S> z_next, const Compute& compute = Compute{}) {
     stack(g_o, z, g_next, z_next, p_inv_in_);
-    return infer(inverse_, p_inv_in_);
+    return detail::predict_or_forward(inverse_, p_inv_in_, compute);
   }
 
   std::size_t num_parameter_blocks() const noexcept { return blocks_.size(); }
@@ -259,12 +261,12 @@ class LatentDynamics {
 
   // g on the stacked [o, o'] in one pass (training forward or cache-free predict).
   void encode_pair(ConstMatrixRef<S> o, ConstMatrixRef<S> o_next, Matrix<S>& stacked, Matrix<S>& g_o, Matrix<S>& g_next,
-                   bool training) {
+                   bool training, const Compute& compute) {
     const Index n = o.cols();
     stacked.resize(obs_dim_, 2 * n);
     stacked.leftCols(n) = o;
     stacked.rightCols(n) = o_next;
-    const Matrix<S>& encoded = training ? g_.forward(stacked) : g_.predict(stacked);
+    const Matrix<S>& encoded = training ? g_.forward(stacked, compute) : g_.predict(stacked, compute);
     g_o = encoded.leftCols(n);
     g_next = encoded.rightCols(n);
   }
@@ -304,17 +306,18 @@ class LatentDynamics {
   }
 
   /// Trunk input [ReLU(W s + b); ReLU(W_a a + b_a)] -> Transition -> LayerNorm (training path).
-  const Matrix<S>& transition_trunk_forward(ConstMatrixRef<S> s_plus, ConstMatrixRef<S> a) {
+  const Matrix<S>& transition_trunk_forward(ConstMatrixRef<S> s_plus, ConstMatrixRef<S> a, const Compute& compute) {
     t_in_.resize(config_.augmented_embedding + config_.action_embedding, s_plus.cols());
-    t_in_.topRows(config_.augmented_embedding) = t_state_.forward(s_plus);
-    if (t_action_) t_in_.bottomRows(config_.action_embedding) = t_action_->forward(a);
-    const Matrix<S>& trunk = transition_.forward(t_in_);
+    t_in_.topRows(config_.augmented_embedding) = t_state_.forward(s_plus, compute);
+    if (t_action_) t_in_.bottomRows(config_.action_embedding) = t_action_->forward(a, compute);
+    const Matrix<S>& trunk = transition_.forward(t_in_, compute);
     return t_norm_ ? t_norm_->forward(trunk) : trunk;
   }
-  const Matrix<S>& reward_features_forward(ConstMatrixRef<S> s_next_plus, ConstMatrixRef<S> a) {
+  const Matrix<S>& reward_features_forward(ConstMatrixRef<S> s_next_plus, ConstMatrixRef<S> a,
+                                           const Compute& compute) {
     r_in_.resize(config_.augmented_embedding + config_.action_embedding, s_next_plus.cols());
-    r_in_.topRows(config_.augmented_embedding) = r_state_.forward(s_next_plus);
-    if (r_action_) r_in_.bottomRows(config_.action_embedding) = r_action_->forward(a);
+    r_in_.topRows(config_.augmented_embedding) = r_state_.forward(s_next_plus, compute);
+    if (r_action_) r_in_.bottomRows(config_.action_embedding) = r_action_->forward(a, compute);
     return r_in_;
   }
 
@@ -337,11 +340,6 @@ class LatentDynamics {
     out.middleRows(a.rows(), b.rows()) = b;
     out.middleRows(a.rows() + b.rows(), c.rows()) = c;
     out.bottomRows(d.rows()) = d;
-  }
-
-  template <class M>
-  static const Matrix<S>& infer(M& m, const Matrix<S>& x) {
-    return detail::predict_or_forward(m, x);
   }
 
   template <class F>

@@ -3,6 +3,7 @@
 /// @brief BasicBatchNorm1d<S> (BatchNorm1d, BatchNorm1dd): per-feature normalisation with the statistics
 /// of the current batch only, as the reference's inverse-dynamics model uses it (docs/algorithm.md §1.7, B11).
 #pragma once
+#include <simbelief/core/compute.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
@@ -53,14 +54,14 @@ class BasicBatchNorm1d {
   }
 
   /// Normalises each row of x (n x B) over the batch and caches for backward. @returns y, n x B.
-  const Matrix<S>& forward(ConstMatrixRef<S> x) {
+  const Matrix<S>& forward(ConstMatrixRef<S> x, const Compute& = Compute{}) {
     normalise(x, x_hat_, inv_std_);
     affine(x_hat_, out_);
     return out_;
   }
 
   /// forward (batch statistics too) without touching the training cache.
-  const Matrix<S>& predict(ConstMatrixRef<S> x) {
+  const Matrix<S>& predict(ConstMatrixRef<S> x, const Compute& = Compute{}) {
     normalise(x, predict_out_, predict_inv_std_);
     affine(predict_out_, predict_out_);
     return predict_out_;
@@ -68,7 +69,7 @@ class BasicBatchNorm1d {
 
   /// Accumulates dL/dgamma and dL/dbeta for the last forward and returns dL/dx (n x B), through the
   /// batch statistics.
-  const Matrix<S>& backward(ConstMatrixRef<S> dy) {
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& = Compute{}) {
     SIMBELIEF_ASSERT(dy.rows() == x_hat_.rows() && dy.cols() == x_hat_.cols(),
                      "BasicBatchNorm1d::backward: dy must match the last forward");
     grads_.head(features_) += (dy.array() * x_hat_.array()).matrix().rowwise().sum();
@@ -77,7 +78,7 @@ class BasicBatchNorm1d {
   }
 
   /// dL/dx for the last forward without touching the parameter gradients.
-  const Matrix<S>& backward_input(ConstMatrixRef<S> dy) {
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dy, const Compute& = Compute{}) {
     SIMBELIEF_ASSERT(dy.rows() == x_hat_.rows() && dy.cols() == x_hat_.cols(),
                      "BasicBatchNorm1d::backward_input: dy must match the last forward");
     // With g = dy (.) gamma and row means over the batch:

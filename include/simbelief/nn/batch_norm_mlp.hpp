@@ -130,29 +130,29 @@ class BasicBatchNormMLP {
   }
 
   /// Training forward with batch statistics; caches every layer for backward.
-  const Matrix<S>& forward(ConstMatrixRef<S> x) {
+  const Matrix<S>& forward(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == input_dim() && x.cols() > 0, "BasicBatchNormMLP::forward: wrong input shape");
     acts_[0].resize(x.rows(), x.cols());
     acts_[0] = x;
     for (Index l = 0; l < num_layers(); ++l) {
       if (is_hidden(l)) {
-        detail::dense_forward<S>(weight(l), bias(l), acts_[l], Activation::identity, x_hat_[l]);
+        detail::dense_forward<S>(weight(l), bias(l), acts_[l], Activation::identity, x_hat_[l], compute);
         detail::batch_normalise_rows(x_hat_[l], inv_std_[l], S(config_.eps));
         affine_activate(l, x_hat_[l], acts_[l + 1]);
       } else {
-        detail::dense_forward<S>(weight(l), bias(l), acts_[l], config_.output_activation, acts_[l + 1]);
+        detail::dense_forward<S>(weight(l), bias(l), acts_[l], config_.output_activation, acts_[l + 1], compute);
       }
     }
     return acts_.back();
   }
 
   /// Forward (with the batch statistics of x) into separate buffers; the training cache is untouched.
-  const Matrix<S>& predict(ConstMatrixRef<S> x) {
+  const Matrix<S>& predict(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == input_dim() && x.cols() > 0, "BasicBatchNormMLP::predict: wrong input shape");
     for (Index l = 0; l < num_layers(); ++l) {
       Matrix<S>& y = preds_[l + 1];
-      if (l == 0) detail::dense_forward<S>(weight(l), bias(l), x, activation_before_norm(l), y);
-      else detail::dense_forward<S>(weight(l), bias(l), preds_[l], activation_before_norm(l), y);
+      if (l == 0) detail::dense_forward<S>(weight(l), bias(l), x, activation_before_norm(l), y, compute);
+      else detail::dense_forward<S>(weight(l), bias(l), preds_[l], activation_before_norm(l), y, compute);
       if (is_hidden(l)) {
         detail::batch_normalise_rows(y, predict_inv_std_, S(config_.eps));
         affine_activate(l, y, y);
@@ -162,11 +162,13 @@ class BasicBatchNormMLP {
   }
 
   /// dL/dx; accumulates dL/dtheta. Follows a forward on the same batch.
-  const Matrix<S>& backward(ConstMatrixRef<S> dy) { return run_backward(dy, true, true); }
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { return run_backward(dy, true, true, compute); }
   /// dL/dx only; parameter gradients untouched.
-  const Matrix<S>& backward_input(ConstMatrixRef<S> dy) { return run_backward(dy, false, true); }
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
+    return run_backward(dy, false, true, compute);
+  }
   /// Parameter gradients only (skips the first layer's input gradient).
-  void backward_parameters(ConstMatrixRef<S> dy) { run_backward(dy, true, false); }
+  void backward_parameters(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { run_backward(dy, true, false, compute); }
 
   void zero_grad() { grads_.setZero(); }
   Index input_dim() const { return dims_.front(); }
@@ -206,7 +208,7 @@ class BasicBatchNormMLP {
   }
 
  private:
-  const Matrix<S>& run_backward(ConstMatrixRef<S> dy, bool parameter_grads, bool input_grad) {
+  const Matrix<S>& run_backward(ConstMatrixRef<S> dy, bool parameter_grads, bool input_grad, const Compute& compute) {
     SIMBELIEF_ASSERT(dy.rows() == output_dim() && dy.cols() == acts_.back().cols(),
                      "BasicBatchNormMLP::backward: dy must match the last forward");
     const Index L = num_layers();
@@ -225,8 +227,8 @@ class BasicBatchNormMLP {
                                          gg == nullptr ? nullptr : gg + dims_[l + 1], sum_d_, sum_dx_, scale_);
       }
       // d is now dL/d(W h + b); the activation derivative is already applied (identity here).
-      detail::dense_backward_parameters<S>(d, d, acts_[l], Activation::identity, gw, gb);
-      if (l > 0 || input_grad) detail::dense_backward_input<S>(weight(l), d, deltas_[l]);
+      detail::dense_backward_parameters<S>(d, d, acts_[l], Activation::identity, gw, gb, compute);
+      if (l > 0 || input_grad) detail::dense_backward_input<S>(weight(l), d, deltas_[l], compute);
     }
     return deltas_[0];
   }

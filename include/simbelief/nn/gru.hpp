@@ -109,11 +109,11 @@ class BasicGRU {
 
   /// One step for x (in x B): state (hidden x B) <- cell(x, state), returned. No cache, no
   /// gradients, no allocation after the first call with a given B.
-  const Matrix<S>& step(ConstMatrixRef<S> x, State& state) {
+  const Matrix<S>& step(ConstMatrixRef<S> x, State& state, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == in_ && state.rows() == hidden_ && state.cols() == x.cols(),
                      "BasicGRU::step: x must be in x B and state hidden x B");
     act_.resize(hidden_, x.cols());
-    cell(x, state, act_);
+    cell(x, state, act_, compute);
     state = act_.h;
     return state;
   }
@@ -121,7 +121,8 @@ class BasicGRU {
   /// Runs `batch` sequences (x: in x (T*batch)) from h_0 = 0 and caches for backward_sequence.
   /// `reset` is T x batch (multiplies the state before step t) or empty (0 x 0) for no resets.
   /// @returns all states h_0..h_T, hidden x ((T+1)*batch); valid until the next call.
-  const Matrix<S>& forward_sequence(ConstMatrixRef<S> x, Index batch, ConstMatrixRef<S> reset) {
+  const Matrix<S>& forward_sequence(ConstMatrixRef<S> x, Index batch, ConstMatrixRef<S> reset,
+                                    const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(batch > 0 && x.rows() == in_ && x.cols() % batch == 0,
                      "BasicGRU::forward_sequence: x must be in x (T*batch)");
     const Index H = hidden_, B = batch, T = x.cols() / batch;
@@ -145,7 +146,7 @@ class BasicGRU {
     for (Index t = 0; t < T; ++t) {
       const Index c = t * B;
       prev_.middleCols(c, B).array() = states_.middleCols(c, B).array().rowwise() * mask_.segment(c, B).array();
-      cell(x_.middleCols(c, B), prev_.middleCols(c, B), seq_);
+      cell(x_.middleCols(c, B), prev_.middleCols(c, B), seq_, compute);
       gates_.middleCols(c, B) = seq_.gates;
       recurrent_n_.middleCols(c, B) = seq_.gh.bottomRows(H);
       states_.middleCols(c + B, B) = seq_.h;
@@ -154,15 +155,16 @@ class BasicGRU {
   }
 
   /// forward_sequence without resets.
-  const Matrix<S>& forward_sequence(ConstMatrixRef<S> x, Index batch) {
+  const Matrix<S>& forward_sequence(ConstMatrixRef<S> x, Index batch, const Compute& compute = Compute{}) {
     const Matrix<S> none;  // 0 x 0: allocates nothing
-    return forward_sequence(x, batch, none);
+    return forward_sequence(x, batch, none, compute);
   }
 
   /// BPTT for the last forward_sequence. dH is dL/dh_t for all T+1 states (hidden x ((T+1)*B)); the
   /// h_0 columns have no effect (h_0 is the constant 0). Accumulates dL/dtheta into gradients().
   /// @returns dL/dx, in x (T*B); valid until the next call.
-  const Matrix<S>& backward_sequence(ConstMatrixRef<S> dH) {
+  const Matrix<S>& backward_sequence(ConstMatrixRef<S> dH, const Compute& compute = Compute{}) {
+    const ProductPrecision precision = compute.products();
     const Index H = hidden_, B = batch_, T = prev_.cols() / std::max<Index>(batch_, 1);
     SIMBELIEF_ASSERT(B > 0 && dH.rows() == H && dH.cols() == (T + 1) * B,
                      "BasicGRU::backward_sequence: dH must be hidden x ((T+1)*B) of the last forward_sequence");
@@ -190,7 +192,7 @@ class BasicGRU {
       d_gi_.block(H, c, H, B).array() =
           carry_.array() * (hp.array() - n.array()) * z.array() * (S(1) - z.array());
       d_gh_.block(0, c, 2 * H, B) = d_gi_.block(0, c, 2 * H, B);  // r and z see x and h alike
-      detail::gemm_accumulate(d_prev_, w_hh_t.transpose(), d_gh_.middleCols(c, B));
+      detail::gemm_accumulate(d_prev_, w_hh_t.transpose(), d_gh_.middleCols(c, B), precision);
       if (t > 0) {
         carry_.array() = dH.middleCols(c, B).array() + d_prev_.array().rowwise() * mask_.segment(c, B).array();
       }
@@ -200,11 +202,11 @@ class BasicGRU {
     Eigen::Map<Matrix<S>> g_w_hh(grads_.data() + w_hh_offset(), 3 * H, H);
     Eigen::Map<Vector<S>> g_b_ih(grads_.data() + b_ih_offset(), 3 * H);
     Eigen::Map<Vector<S>> g_b_hh(grads_.data() + b_hh_offset(), 3 * H);
-    detail::gemm_accumulate(g_w_ih, d_gi_, x_.transpose());
-    detail::gemm_accumulate(g_w_hh, d_gh_, prev_.transpose());
+    detail::gemm_accumulate(g_w_ih, d_gi_, x_.transpose(), precision);
+    detail::gemm_accumulate(g_w_hh, d_gh_, prev_.transpose(), precision);
     g_b_ih += d_gi_.rowwise().sum();
     g_b_hh += d_gh_.rowwise().sum();
-    detail::gemm_assign(dx_, w_ih().transpose(), d_gi_);
+    detail::gemm_assign(dx_, w_ih().transpose(), d_gi_, precision);
     return dx_;
   }
 
@@ -260,11 +262,11 @@ class BasicGRU {
   /// s.gh = W_hh h + b_hh (its n block is what r multiplies), s.h = h'. All element-wise work is
   /// done in `s`, whose shape and alignment are the same in both modes; Eigen's vectorised and
   /// scalar transcendental kernels differ in the last bits, so this is what makes the two modes agree.
-  void cell(ConstMatrixRef<S> x, ConstMatrixRef<S> h, StepBuffers& s) const {
+  void cell(ConstMatrixRef<S> x, ConstMatrixRef<S> h, StepBuffers& s, const Compute& compute) const {
     const Index H = hidden_;
     const Eigen::Map<const Matrix<S>> w_input = w_ih(), w_hidden = w_hh();
-    detail::gemm_assign(s.gi, w_input, x);
-    detail::gemm_assign(s.gh, w_hidden, h);
+    detail::gemm_assign(s.gi, w_input, x, compute.products());
+    detail::gemm_assign(s.gh, w_hidden, h, compute.products());
     s.gi.colwise() += b_ih();
     s.gh.colwise() += b_hh();
     s.gates.topRows(2 * H).array() = (s.gi.topRows(2 * H).array() + s.gh.topRows(2 * H).array()).logistic();

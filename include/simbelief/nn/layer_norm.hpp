@@ -3,6 +3,7 @@
 /// @brief BasicLayerNorm<S> (LayerNorm, LayerNormd): per-sample normalisation over the features with a
 /// learnable affine map, as nn.LayerNorm(n) in the reference's transition model (docs/algorithm.md §1.5).
 #pragma once
+#include <simbelief/core/compute.hpp>
 #include <simbelief/core/concepts.hpp>
 #include <simbelief/core/error.hpp>
 #include <simbelief/core/types.hpp>
@@ -50,21 +51,21 @@ class BasicLayerNorm {
   }
 
   /// Normalises each column of x (n x B) and caches for backward. @returns y, n x B.
-  const Matrix<S>& forward(ConstMatrixRef<S> x) {
+  const Matrix<S>& forward(ConstMatrixRef<S> x, const Compute& = Compute{}) {
     normalise(x, x_hat_, inv_std_);
     affine(x_hat_, out_);
     return out_;
   }
 
   /// forward without touching the training cache (separate buffers).
-  const Matrix<S>& predict(ConstMatrixRef<S> x) {
+  const Matrix<S>& predict(ConstMatrixRef<S> x, const Compute& = Compute{}) {
     normalise(x, predict_out_, predict_inv_std_);
     affine(predict_out_, predict_out_);
     return predict_out_;
   }
 
   /// Accumulates dL/dgamma and dL/dbeta for the last forward and returns dL/dx (n x B).
-  const Matrix<S>& backward(ConstMatrixRef<S> dy) {
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& = Compute{}) {
     SIMBELIEF_ASSERT(dy.rows() == x_hat_.rows() && dy.cols() == x_hat_.cols(),
                      "BasicLayerNorm::backward: dy must match the last forward");
     grads_.head(features_) += (dy.array() * x_hat_.array()).matrix().rowwise().sum();
@@ -73,7 +74,7 @@ class BasicLayerNorm {
   }
 
   /// dL/dx for the last forward without touching the parameter gradients.
-  const Matrix<S>& backward_input(ConstMatrixRef<S> dy) {
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dy, const Compute& = Compute{}) {
     SIMBELIEF_ASSERT(dy.rows() == x_hat_.rows() && dy.cols() == x_hat_.cols(),
                      "BasicLayerNorm::backward_input: dy must match the last forward");
     // With g = dy (.) gamma and column means over the features:

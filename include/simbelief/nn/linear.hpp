@@ -36,23 +36,23 @@ class BasicLinear {
     else init_torch_default(w, b, rng);
   }
 
-  const Matrix<S>& forward(ConstMatrixRef<S> x) {
+  const Matrix<S>& forward(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == in_, "BasicLinear::forward: wrong input rows");
     input_.resize(x.rows(), x.cols());
     input_ = x;
-    detail::dense_forward<S>(weight(), bias(), input_, config_.activation, output_);
+    detail::dense_forward<S>(weight(), bias(), input_, config_.activation, output_, compute);
     return output_;
   }
-  const Matrix<S>& predict(ConstMatrixRef<S> x) {
-    detail::dense_forward<S>(weight(), bias(), x, config_.activation, predict_);
+  const Matrix<S>& predict(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
+    detail::dense_forward<S>(weight(), bias(), x, config_.activation, predict_, compute);
     return predict_;
   }
-  const Matrix<S>& backward(ConstMatrixRef<S> dy) {
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
     dz_.resize(dy.rows(), dy.cols());
     dz_ = dy;
     detail::dense_backward_parameters<S>(dz_, output_, input_, config_.activation, grads_.data(),
-                                         grads_.data() + out_ * in_);
-    detail::dense_backward_input<S>(weight(), dz_, dx_);
+                                         grads_.data() + out_ * in_, compute);
+    detail::dense_backward_input<S>(weight(), dz_, dx_, compute);
     return dx_;
   }
 

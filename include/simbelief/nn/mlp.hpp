@@ -76,41 +76,44 @@ class BasicMLP {
   }
 
   /// Training forward: caches every layer's output for backward.
-  const Matrix<S>& forward(ConstMatrixRef<S> x) {
+  const Matrix<S>& forward(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == input_dim(), "BasicMLP::forward: wrong input rows");
     acts_[0].resize(x.rows(), x.cols());
     acts_[0] = x;
     for (Index l = 0; l < num_layers(); ++l)
-      detail::dense_forward<S>(weight(l), bias(l), acts_[l], activation(l), acts_[l + 1]);
+      detail::dense_forward<S>(weight(l), bias(l), acts_[l], activation(l), acts_[l + 1], compute);
     return acts_.back();
   }
 
   /// Inference forward into separate buffers; the training cache is left untouched.
-  const Matrix<S>& predict(ConstMatrixRef<S> x) {
+  const Matrix<S>& predict(ConstMatrixRef<S> x, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(x.rows() == input_dim(), "BasicMLP::predict: wrong input rows");
-    detail::dense_forward<S>(weight(0), bias(0), x, activation(0), preds_[1]);
+    detail::dense_forward<S>(weight(0), bias(0), x, activation(0), preds_[1], compute);
     for (Index l = 1; l < num_layers(); ++l)
-      detail::dense_forward<S>(weight(l), bias(l), preds_[l], activation(l), preds_[l + 1]);
+      detail::dense_forward<S>(weight(l), bias(l), preds_[l], activation(l), preds_[l + 1], compute);
     return preds_.back();
   }
 
   /// dL/dx; accumulates dL/dtheta. Follows a forward on the same batch.
-  const Matrix<S>& backward(ConstMatrixRef<S> dy) { return run_backward(dy, true, true); }
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { return run_backward(dy, true, true, compute); }
   /// dL/dx only; parameter gradients untouched.
-  const Matrix<S>& backward_input(ConstMatrixRef<S> dy) { return run_backward(dy, false, true); }
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
+    return run_backward(dy, false, true, compute);
+  }
   /// Rows [row_begin, row_begin + row_count) of dL/dx only (e.g. the action rows of a critic's
   /// input), without parameter gradients; the first layer's product shrinks to those rows.
-  const Matrix<S>& backward_input_rows(ConstMatrixRef<S> dy, Index row_begin, Index row_count) {
+  const Matrix<S>& backward_input_rows(ConstMatrixRef<S> dy, Index row_begin, Index row_count,
+                                       const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(row_begin >= 0 && row_count > 0 && row_begin + row_count <= input_dim(),
                      "BasicMLP::backward_input_rows: row range");
-    run_backward(dy, false, false);
+    run_backward(dy, false, false, compute);
     const detail::ConstMap<S> w0 = weight(0);
     input_rows_.resize(row_count, dy.cols());
-    detail::gemm_assign(input_rows_, w0.middleCols(row_begin, row_count).transpose(), deltas_[1]);
+    detail::gemm_assign(input_rows_, w0.middleCols(row_begin, row_count).transpose(), deltas_[1], compute.products());
     return input_rows_;
   }
   /// Parameter gradients only (skips the first layer's input gradient).
-  void backward_parameters(ConstMatrixRef<S> dy) { run_backward(dy, true, false); }
+  void backward_parameters(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { run_backward(dy, true, false, compute); }
 
   void zero_grad() { grads_.setZero(); }
   Index input_dim() const { return dims_.front(); }
@@ -143,7 +146,7 @@ class BasicMLP {
   }
 
  private:
-  const Matrix<S>& run_backward(ConstMatrixRef<S> dy, bool parameter_grads, bool input_grad) {
+  const Matrix<S>& run_backward(ConstMatrixRef<S> dy, bool parameter_grads, bool input_grad, const Compute& compute) {
     SIMBELIEF_ASSERT(dy.rows() == output_dim() && dy.cols() == acts_.back().cols(), "BasicMLP::backward: shape");
     const Index L = num_layers();
     deltas_[L].resize(dy.rows(), dy.cols());
@@ -153,13 +156,14 @@ class BasicMLP {
       S* gw = parameter_grads ? grads_.data() + offsets_[l] : nullptr;
       S* gb = parameter_grads ? gw + dims_[l + 1] * dims_[l] : nullptr;
       detail::dense_backward_parameters<S>(deltas_[l + 1], acts_[l + 1], acts_[l],
-                                           multiplied ? Activation::identity : activation(l), gw, gb);
+                                           multiplied ? Activation::identity : activation(l), gw, gb, compute);
       multiplied = false;
       if (l > 0) {
         // The layer below's activation derivative goes into this product's stores (dense.hpp).
-        multiplied = detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l], &acts_[l], activation(l - 1));
+        multiplied = detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l], compute, &acts_[l],
+                                                  activation(l - 1));
       } else if (input_grad) {
-        detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l]);
+        detail::dense_backward_input<S>(weight(l), deltas_[l + 1], deltas_[l], compute);
       }
     }
     return deltas_[0];

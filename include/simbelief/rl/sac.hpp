@@ -120,18 +120,20 @@ class SAC {
   double learning_rate_scale() const noexcept { return policy_optim_.lr_scale(); }
 
   /// Critic step, target update, actor step (and alpha step). No allocation after the first call.
-  SACStats update(const Batch<S>& batch, Rng& rng) {
+  /// `compute` (e.g. an ExecutionContext's) says where the products run and at which precision.
+  SACStats update(const Batch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
     SACStats stats;
-    update_critic(batch, rng, stats);
-    update_actor(batch.obs, rng, stats);
+    update_critic(batch, rng, stats, false, compute);
+    update_actor(batch.obs, rng, stats, false, compute);
     return stats;
   }
 
   /// Critic step and Polyak update only (SimBelief interleaves its representation step here).
   /// With `obs_gradient`, also keeps dL_Q/dobs in critic_obs_gradient() (offset modes train a
   /// network through the observation).
-  void update_critic(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    critic_gradients(batch, rng, stats, obs_gradient);
+  void update_critic(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false,
+                     const Compute& compute = Compute{}) {
+    critic_gradients(batch, rng, stats, obs_gradient, compute);
     if (config_.grad_clip_value > 0) {
       clip_by_value(critic_.gradients(0), S(config_.grad_clip_value));
       clip_by_value(critic_.gradients(1), S(config_.grad_clip_value));
@@ -143,18 +145,22 @@ class SAC {
 
   /// Actor step (critics frozen) and, with auto_entropy, the alpha step. With `obs_gradient`,
   /// also computes dL_pi/dobs, available from `actor_obs_gradient()` (for beliefs trained by L_pi).
-  void update_actor(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    begin_actor_update(obs, rng);
-    finish_actor_update(obs, stats, obs_gradient);
+  void update_actor(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false,
+                    const Compute& compute = Compute{}) {
+    begin_actor_update(obs, rng, compute);
+    finish_actor_update(obs, stats, obs_gradient, compute);
   }
 
   /// update_actor in two parts, for callers that run other work beside the second one:
   /// begin_actor_update draws a ~ pi(.|obs), which is all of the step's use of rng;
   /// finish_actor_update (same obs, unchanged in between) does the rest and never touches rng.
-  void begin_actor_update(ConstMatrixRef<S> obs, Rng& rng) { actor_sample_ = &policy_.sample(obs, rng); }
-  void finish_actor_update(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient = false) {
+  void begin_actor_update(ConstMatrixRef<S> obs, Rng& rng, const Compute& compute = Compute{}) {
+    actor_sample_ = &policy_.sample(obs, rng, compute);
+  }
+  void finish_actor_update(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient = false,
+                           const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(actor_sample_ != nullptr, "SAC::finish_actor_update: call begin_actor_update first");
-    actor_gradients_from_sample(obs, stats, obs_gradient);
+    actor_gradients_from_sample(obs, stats, obs_gradient, compute);
     if (config_.grad_clip_value > 0) clip_by_value(policy_.gradients(), S(config_.grad_clip_value));
     policy_optim_.step(policy_.parameters(), policy_.gradients());
     if (config_.auto_entropy) {
@@ -168,9 +174,10 @@ class SAC {
   }
 
   /// Sets the critics' gradients to dL_Q/dtheta on `batch` (no optimizer step). Draws a' from rng.
-  void critic_gradients(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false) {
+  void critic_gradients(const Batch<S>& batch, Rng& rng, SACStats& stats, bool obs_gradient = false,
+                        const Compute& compute = Compute{}) {
     const Index n = batch.size();
-    const Matrix<S>& q = critic_forward_with_target(batch, rng);
+    const Matrix<S>& q = critic_forward_with_target(batch, rng, compute);
     dq_.resize(2, n);
     dq_.row(0) = q.row(0) - target_;
     dq_.row(1) = q.row(1) - target_;
@@ -180,14 +187,14 @@ class SAC {
     dq_ *= S(2) / S(n);  // d/dQ of a mean squared error
     critic_.zero_grad();
     if (obs_gradient) {
-      if constexpr (requires { critic_.backward_with_input(dq_); }) {
-        critic_obs_gradient_ = critic_.backward_with_input(dq_).topRows(dims_.obs);
+      if constexpr (requires { critic_.backward_with_input(dq_, compute); }) {
+        critic_obs_gradient_ = critic_.backward_with_input(dq_, compute).topRows(dims_.obs);
       } else {
-        critic_.backward(dq_);
-        critic_obs_gradient_ = critic_.backward_input(dq_).topRows(dims_.obs);
+        critic_.backward(dq_, compute);
+        critic_obs_gradient_ = critic_.backward_input(dq_, compute).topRows(dims_.obs);
       }
     } else {
-      critic_.backward(dq_);
+      critic_.backward(dq_, compute);
     }
     stats.critic_grad_norm = std::sqrt(double(critic_.gradients(0).squaredNorm() + critic_.gradients(1).squaredNorm()));
     stats.finite = stats.finite && std::isfinite(stats.q_loss) && std::isfinite(stats.critic_grad_norm);
@@ -195,9 +202,10 @@ class SAC {
 
   /// Sets the policy's gradients to dL_pi/dtheta (critics frozen; no optimizer step), and with
   /// `obs_gradient` also dL_pi/dobs (see actor_obs_gradient()).
-  void actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false) {
-    begin_actor_update(obs, rng);
-    actor_gradients_from_sample(obs, stats, obs_gradient);
+  void actor_gradients(ConstMatrixRef<S> obs, Rng& rng, SACStats& stats, bool obs_gradient = false,
+                       const Compute& compute = Compute{}) {
+    begin_actor_update(obs, rng, compute);
+    actor_gradients_from_sample(obs, stats, obs_gradient, compute);
   }
 
   /// dL_Q/dobs from the last critic step run with obs_gradient = true.
@@ -207,15 +215,15 @@ class SAC {
   const Matrix<S>& actor_obs_gradient() const noexcept { return actor_obs_gradient_; }
 
   /// L_Q on `batch` without gradients (tests, diagnostics). Uses rng exactly as critic_gradients.
-  double critic_loss(const Batch<S>& batch, Rng& rng) {
-    const Matrix<S>& q = critic_forward_with_target(batch, rng);
+  double critic_loss(const Batch<S>& batch, Rng& rng, const Compute& compute = Compute{}) {
+    const Matrix<S>& q = critic_forward_with_target(batch, rng, compute);
     return double((q.row(0) - target_).squaredNorm() + (q.row(1) - target_).squaredNorm()) / double(batch.size());
   }
 
   /// L_pi on `obs` without gradients. Uses rng exactly as actor_gradients.
-  double actor_loss(ConstMatrixRef<S> obs, Rng& rng) {
-    const PolicySample<S>& sample = policy_.sample(obs, rng);
-    const Matrix<S>& q = critic_.forward(obs, sample.action);
+  double actor_loss(ConstMatrixRef<S> obs, Rng& rng, const Compute& compute = Compute{}) {
+    const PolicySample<S>& sample = policy_.sample(obs, rng, compute);
+    const Matrix<S>& q = critic_.forward(obs, sample.action, compute);
     return double(current_alpha()) * double(sample.log_prob.mean()) - double(q.colwise().minCoeff().mean());
   }
 
@@ -243,11 +251,12 @@ class SAC {
 
  private:
   // actor_gradients after the draw: critics frozen, from the sample of begin_actor_update.
-  void actor_gradients_from_sample(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient) {
+  void actor_gradients_from_sample(ConstMatrixRef<S> obs, SACStats& stats, bool obs_gradient,
+                                   const Compute& compute) {
     const Index n = obs.cols();
     const S alpha = current_alpha();
     const PolicySample<S>& sample = *actor_sample_;
-    const Matrix<S>& q = critic_.forward(obs, sample.action);
+    const Matrix<S>& q = critic_.forward(obs, sample.action, compute);
     // d/dQ_i of -mean(min(Q1, Q2)): the smaller critic gets -1/n (ties split, as torch.min does).
     dq_.resize(2, n);
     double min_q_sum = 0;
@@ -257,32 +266,32 @@ class SAC {
       dq_(0, j) = a < b ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
       dq_(1, j) = b < a ? S(-1) / S(n) : (a == b ? S(-0.5) / S(n) : S(0));
     }
-    const Matrix<S>& d_action = critic_.backward_action(dq_);
+    const Matrix<S>& d_action = critic_.backward_action(dq_, compute);
     d_log_prob_.setConstant(1, n, alpha / S(n));
     stats.log_prob_mean = double(sample.log_prob.mean());
     stats.policy_loss = double(alpha) * stats.log_prob_mean - min_q_sum / double(n);
     policy_.zero_grad();
     if (obs_gradient) {
-      actor_obs_gradient_ = policy_.backward(d_action, d_log_prob_);
-    } else if constexpr (requires { policy_.backward_parameters(d_action, d_log_prob_); }) {
-      policy_.backward_parameters(d_action, d_log_prob_);
+      actor_obs_gradient_ = policy_.backward(d_action, d_log_prob_, compute);
+    } else if constexpr (requires { policy_.backward_parameters(d_action, d_log_prob_, compute); }) {
+      policy_.backward_parameters(d_action, d_log_prob_, compute);
     } else {
-      policy_.backward(d_action, d_log_prob_);
+      policy_.backward(d_action, d_log_prob_, compute);
     }
     stats.policy_grad_norm = double(policy_.gradients().norm());
     stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
     actor_sample_ = nullptr;  // one finish per draw
   }
 
-  const Matrix<S>& critic_forward_with_target(const Batch<S>& batch, Rng& rng) {
+  const Matrix<S>& critic_forward_with_target(const Batch<S>& batch, Rng& rng, const Compute& compute) {
     const S alpha = current_alpha();
     // Bootstrap target, no gradient: y = r + (1 - d) gamma (min Q'(x', a') - alpha log pi(a'|x')).
-    const PolicySample<S>& next = policy_.sample_detached(batch.next_obs, rng);
-    const Matrix<S>& min_next_q = critic_.min_target_q(batch.next_obs, next.action);
+    const PolicySample<S>& next = policy_.sample_detached(batch.next_obs, rng, compute);
+    const Matrix<S>& min_next_q = critic_.min_target_q(batch.next_obs, next.action, compute);
     target_.resize(1, batch.size());
     target_.array() = batch.reward.array() + (S(1) - batch.terminal.array()) * S(config_.gamma) *
                                                  (min_next_q.array() - alpha * next.log_prob.array());
-    return critic_.forward(batch.obs, batch.action);
+    return critic_.forward(batch.obs, batch.action, compute);
   }
 
   static Config validated(Config c, Dims dims) {

@@ -33,8 +33,8 @@ class TanhGaussianPolicy {
       : config_(config), obs_dim_(dims.obs), act_dim_(dims.act), net_(make_net(dims, config.net, rng)) {}
 
   /// a ~ pi(.|obs) with the training cache kept for backward.
-  const PolicySample<S>& sample(ConstMatrixRef<S> obs, Rng& rng) {
-    const Matrix<S>& out = net_.forward(obs);
+  const PolicySample<S>& sample(ConstMatrixRef<S> obs, Rng& rng, const Compute& compute = Compute{}) {
+    const Matrix<S>& out = net_.forward(obs, compute);
     squash_.sample(out.topRows(act_dim_), out.bottomRows(act_dim_), rng);
     sample_.action = squash_.action();
     sample_.log_prob = squash_.log_prob();
@@ -42,8 +42,8 @@ class TanhGaussianPolicy {
   }
 
   /// a ~ pi(.|obs) without touching the training cache (bootstrap targets, acting).
-  const PolicySample<S>& sample_detached(ConstMatrixRef<S> obs, Rng& rng) {
-    const Matrix<S>& out = predict(obs);
+  const PolicySample<S>& sample_detached(ConstMatrixRef<S> obs, Rng& rng, const Compute& compute = Compute{}) {
+    const Matrix<S>& out = predict(obs, compute);
     detached_squash_.sample(out.topRows(act_dim_), out.bottomRows(act_dim_), rng);
     detached_.action = detached_squash_.action();
     detached_.log_prob = detached_squash_.log_prob();
@@ -51,27 +51,27 @@ class TanhGaussianPolicy {
   }
 
   /// Accumulates parameter gradients from dL/da and dL/dlog_pi of the last `sample`; returns dL/dobs.
-  const Matrix<S>& backward(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob) {
+  const Matrix<S>& backward(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob, const Compute& compute = Compute{}) {
     squash_.backward(d_action, d_log_prob, d_mean_, d_log_std_);
     d_out_.resize(2 * act_dim_, d_mean_.cols());
     d_out_.topRows(act_dim_) = d_mean_;
     d_out_.bottomRows(act_dim_) = d_log_std_;
-    return net_.backward(d_out_);
+    return net_.backward(d_out_, compute);
   }
 
   /// As backward, but computes no dL/dobs (saves the first layer's input product when the
   /// observation carries no gradient, as in plain SAC).
-  void backward_parameters(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob) {
+  void backward_parameters(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob, const Compute& compute = Compute{}) {
     squash_.backward(d_action, d_log_prob, d_mean_, d_log_std_);
     d_out_.resize(2 * act_dim_, d_mean_.cols());
     d_out_.topRows(act_dim_) = d_mean_;
     d_out_.bottomRows(act_dim_) = d_log_std_;
-    detail::backward_parameters_or_backward(net_, d_out_);
+    detail::backward_parameters_or_backward(net_, d_out_, compute);
   }
 
   /// Deterministic action tanh(mean(obs)), used in evaluation.
-  const Matrix<S>& mean_action(ConstMatrixRef<S> obs) {
-    const Matrix<S>& out = predict(obs);
+  const Matrix<S>& mean_action(ConstMatrixRef<S> obs, const Compute& compute = Compute{}) {
+    const Matrix<S>& out = predict(obs, compute);
     BasicTanhGaussian<S>::deterministic(out.topRows(act_dim_), mean_action_);
     return mean_action_;
   }
@@ -96,8 +96,8 @@ class TanhGaussianPolicy {
     detail::require(dims.act > 0, "TanhGaussianPolicy", "dims.act", "must be > 0", dims.act);
     return Net(dims.obs, 2 * dims.act, std::move(net_config), rng);
   }
-  const Matrix<S>& predict(ConstMatrixRef<S> obs) {
-    return detail::predict_or_forward(net_, obs);
+  const Matrix<S>& predict(ConstMatrixRef<S> obs, const Compute& compute) {
+    return detail::predict_or_forward(net_, obs, compute);
   }
 
   Config config_;

@@ -39,10 +39,10 @@ class TwinCritic {
         target1_(q1_.parameters()), target2_(q2_.parameters()) {}
 
   /// [Q1; Q2](obs, act), 2 x B, caching for backward.
-  const Matrix<S>& forward(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
+  const Matrix<S>& forward(ConstMatrixRef<S> obs, ConstMatrixRef<S> act, const Compute& compute = Compute{}) {
     concat(obs, act, input_);
     const Matrix<S>* out[2];
-    both(obs.cols(), [&](Net& net, int i) { out[i] = &net.forward(input_); });
+    both(obs.cols(), compute, [&](Net& net, int i, const Compute& c) { out[i] = &net.forward(input_, c); });
     q_.resize(2, obs.cols());
     q_.row(0) = *out[0];
     q_.row(1) = *out[1];
@@ -50,55 +50,58 @@ class TwinCritic {
   }
 
   /// Accumulates both critics' parameter gradients from dL/dQ (2 x B).
-  void backward(ConstMatrixRef<S> dq) {
+  void backward(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
-    both(dq.cols(), [&](Net& net, int i) { backward_parameters(net, i == 0 ? dq1_ : dq2_); });
+    both(dq.cols(), compute,
+         [&](Net& net, int i, const Compute& c) { detail::backward_parameters_or_backward(net, i == 0 ? dq1_ : dq2_, c); });
   }
 
   /// Accumulates parameter gradients like backward() and returns dL/d[obs; act] ((obs+act) x B).
-  const Matrix<S>& backward_with_input(ConstMatrixRef<S> dq) {
+  const Matrix<S>& backward_with_input(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
     const Matrix<S>* dx[2];
-    both(dq.cols(), [&](Net& net, int i) { dx[i] = &net.backward(i == 0 ? dq1_ : dq2_); });
+    both(dq.cols(), compute, [&](Net& net, int i, const Compute& c) { dx[i] = &net.backward(i == 0 ? dq1_ : dq2_, c); });
     d_input_ = *dx[0];
     d_input_ += *dx[1];
     return d_input_;
   }
 
   /// dL/d(act) (A x B) through both critics, without parameter gradients.
-  const Matrix<S>& backward_action(ConstMatrixRef<S> dq) {
+  const Matrix<S>& backward_action(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
-    if constexpr (requires { q1_.backward_input_rows(dq1_, obs_dim_, act_dim_); }) {
+    if constexpr (requires { q1_.backward_input_rows(dq1_, obs_dim_, act_dim_, compute); }) {
       // Only the action rows of the input gradient are needed: skip the observation rows.
       const Matrix<S>* da[2];
-      both(dq.cols(), [&](Net& net, int i) { da[i] = &net.backward_input_rows(i == 0 ? dq1_ : dq2_, obs_dim_, act_dim_); });
+      both(dq.cols(), compute, [&](Net& net, int i, const Compute& c) {
+        da[i] = &net.backward_input_rows(i == 0 ? dq1_ : dq2_, obs_dim_, act_dim_, c);
+      });
       d_act_ = *da[0];
       d_act_ += *da[1];
     } else {
-      d_input_ = backward_input(q1_, dq1_);
-      d_input_ += backward_input(q2_, dq2_);
+      d_input_ = backward_input(q1_, dq1_, compute);
+      d_input_ += backward_input(q2_, dq2_, compute);
       d_act_ = d_input_.bottomRows(act_dim_);
     }
     return d_act_;
   }
 
   /// dL/d[obs; act] ((obs + act) x B) through both critics, without parameter gradients.
-  const Matrix<S>& backward_input(ConstMatrixRef<S> dq) {
+  const Matrix<S>& backward_input(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
-    d_input_ = backward_input(q1_, dq1_);
-    d_input_ += backward_input(q2_, dq2_);
+    d_input_ = backward_input(q1_, dq1_, compute);
+    d_input_ += backward_input(q2_, dq2_, compute);
     return d_input_;
   }
 
   /// min(Q1'(obs, act), Q2'(obs, act)) of the target parameters, 1 x B, no caching.
-  const Matrix<S>& min_target_q(ConstMatrixRef<S> obs, ConstMatrixRef<S> act) {
+  const Matrix<S>& min_target_q(ConstMatrixRef<S> obs, ConstMatrixRef<S> act, const Compute& compute = Compute{}) {
     concat(obs, act, target_input_);
     min_q_.resize(1, obs.cols());
     const Matrix<S>* q[2];
-    both(obs.cols(), [&](Net& net, int i) {
+    both(obs.cols(), compute, [&](Net& net, int i, const Compute& c) {
       Vector<S>& target = i == 0 ? target1_ : target2_;
       std::swap(net.parameters(), target);
-      q[i] = &predict(net, target_input_);
+      q[i] = &detail::predict_or_forward(net, target_input_, c);
       std::swap(net.parameters(), target);
     });
     min_q_ = q[0]->cwiseMin(*q[1]);
@@ -130,18 +133,19 @@ class TwinCritic {
   }
 
  private:
-  /// Batches from this many columns run the two critics side by side where a lane is bound
+  /// Batches from this many columns run the two critics side by side where `compute` has a lane
   /// (detail/lanes.hpp): they share only their inputs, so this cannot change a bit.
   static constexpr Index parallel_min_columns = 256;
   template <class F>
-  void both(Index columns, F&& f) {
+  void both(Index columns, const Compute& compute, F&& f) {
     if (columns < parallel_min_columns) {
-      f(q1_, 0);
-      f(q2_, 1);
+      f(q1_, 0, compute);
+      f(q2_, 1, compute);
       return;
     }
-    auto second = [&] { f(q2_, 1); };
-    detail::run_beside(second, [&] { f(q1_, 0); });
+    const Compute on_lane = compute.without_lane();
+    auto second = [&] { f(q2_, 1, on_lane); };
+    detail::run_beside(compute, second, [&] { f(q1_, 0, compute); });
   }
 
   static Net make_net(Dims dims, typename Net::Config net_config, Rng& rng) {
@@ -165,19 +169,13 @@ class TwinCritic {
     dq1_ = dq.row(0);
     dq2_ = dq.row(1);
   }
-  static const Matrix<S>& predict(Net& net, const Matrix<S>& x) {
-    return detail::predict_or_forward(net, x);
-  }
-  static void backward_parameters(Net& net, const Matrix<S>& dq) {
-    detail::backward_parameters_or_backward(net, dq);
-  }
-  const Matrix<S>& backward_input(Net& net, const Matrix<S>& dq) {
-    if constexpr (requires { net.backward_input(dq); }) {
-      return net.backward_input(dq);
+  const Matrix<S>& backward_input(Net& net, const Matrix<S>& dq, const Compute& compute) {
+    if constexpr (requires { net.backward_input(dq, compute); }) {
+      return net.backward_input(dq, compute);
     } else {
       // Without a frozen-input path, run the full backward and restore the parameter gradients.
       saved_grads_ = net.gradients();
-      const Matrix<S>& dx = net.backward(dq);
+      const Matrix<S>& dx = net.backward(dq, compute);
       net.gradients() = saved_grads_;
       return dx;
     }

@@ -176,7 +176,7 @@ class MetaTrainer {
       const auto v0 = std::chrono::steady_clock::now();
       for (Index u = 0; u < config_.vae_updates_per_iteration; ++u) {
         vae_buffers_.sample(update_tasks_, config_.vae_sequences_per_task, vae_rng, sequences_);
-        stats.elbo = learner_.sequence_update(sequences_, vae_rng);
+        stats.elbo = learner_.sequence_update(sequences_, vae_rng, Compute{});  // side worker: float32, no lane
         vae_finite_ = vae_finite_ && stats.elbo.finite;
         accumulate_stats(stats.elbo_mean, stats.elbo, 1.0 / double(config_.vae_updates_per_iteration));
       }
@@ -188,7 +188,7 @@ class MetaTrainer {
     // would after them.
     auto rl_work = [&] {
       const auto r0 = std::chrono::steady_clock::now();
-      context_->run([&] { rl_updates(rng, stats); });
+      rl_updates(rng, stats, context_->compute());
       stats.rl_updates = config_.rl_updates_per_iteration;
       stats.rl_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
     };
@@ -225,7 +225,7 @@ class MetaTrainer {
   Stats rl_update_once(Rng& rng, bool draw_next_batch = false) {
     if (update_tasks_.empty()) draw_update_tasks(rng);
     Stats stats;
-    context_->run([&] { rl_update(rng, stats, draw_next_batch); });
+    rl_update(rng, stats, draw_next_batch, context_->compute());
     return stats;
   }
 
@@ -300,9 +300,9 @@ class MetaTrainer {
   enum class Mode { warmup, explore, evaluate };
 
   /// This iteration's RL updates, with their means and maxima.
-  void rl_updates(Rng& rng, Stats& stats) {
+  void rl_updates(Rng& rng, Stats& stats, const Compute& compute) {
     for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) {
-      rl_update(rng, stats, u + 1 < config_.rl_updates_per_iteration);
+      rl_update(rng, stats, u + 1 < config_.rl_updates_per_iteration, compute);
       const double w = 1.0 / double(config_.rl_updates_per_iteration);
       accumulate_stats(stats.sac_mean, stats.sac, w);
       accumulate_stats(stats.latent_mean, stats.latent, w);
@@ -340,9 +340,9 @@ class MetaTrainer {
   }
 
   // The update's batch: sampled rows and the agent's inputs built from them (the current psi_l).
-  void draw_batch(Rng& rng, Batch<S>& agent_batch) {
+  void draw_batch(Rng& rng, Batch<S>& agent_batch, const Compute& compute) {
     policy_buffers_.sample(update_tasks_, config_.batch_per_task, rng, batch_);
-    learner_.prepare_agent_batch(batch_, agent_batch);
+    learner_.prepare_agent_batch(batch_, agent_batch, compute);
   }
 
   /// One RL update; with `draw_next`, also the next update's batch, beside the actor step's second
@@ -354,14 +354,14 @@ class MetaTrainer {
     Rng& rng;
     typename Agent::Stats& stats;
     bool beside;
-    const Matrix<S>& run(bool input_gradient) {
-      agent.update_critic(batch, rng, stats, input_gradient);
+    const Matrix<S>& run(bool input_gradient, const Compute& compute) {
+      agent.update_critic(batch, rng, stats, input_gradient, compute);
       return agent.critic_obs_gradient();
     }
     bool may_run_beside() const { return beside; }
   };
 
-  void rl_update(Rng& rng, Stats& stats, bool draw_next);
+  void rl_update(Rng& rng, Stats& stats, bool draw_next, const Compute& compute);
 
   Tasks tasks_;
   Config config_;

@@ -108,8 +108,8 @@ void MetaTrainer<Tasks, Learner, Agent>::run_meta_episode(Env& env, Rng& rng, Mo
       }
     } else {
       learner_.agent_input(obs_f_, acting_, x_);
-      if (mode == Mode::evaluate) action = agent_.policy().mean_action(x_).col(0).template cast<double>();
-      else action = agent_.policy().sample_detached(x_, rng).action.col(0).template cast<double>();
+      if (mode == Mode::evaluate) action = agent_.policy().mean_action(x_, Compute{}).col(0).template cast<double>();
+      else action = agent_.policy().sample_detached(x_, rng, Compute{}).action.col(0).template cast<double>();
     }
     const StepResult r = env.step(action);
     on_step(env.episode_index(), r, obs, action);  // beliefs still those the action was chosen from
@@ -147,12 +147,12 @@ void MetaTrainer<Tasks, Learner, Agent>::begin_meta_episode(Mode mode) {
 
 template <TaskDistribution Tasks, BeliefLearner Learner, MetaTrainerAgent Agent>
   requires std::same_as<typename Learner::Scalar, typename Agent::Scalar>
-void MetaTrainer<Tasks, Learner, Agent>::rl_update(Rng& rng, Stats& stats, bool draw_next) {
-  // Runs inside context_->run(): with 2 or more threads every large product is cut in two halves
+void MetaTrainer<Tasks, Learner, Agent>::rl_update(Rng& rng, Stats& stats, bool draw_next, const Compute& compute) {
+  // `compute` is the context's: with 2 or more threads every large product is cut in two halves
   // that may run on the second core (detail/lanes.hpp); the cut depends only on shapes, so the
   // results do not depend on it.
   Batch<S>& agent_batch = agent_batches_[current_batch_];
-  if (!batch_drawn_) draw_batch(rng, agent_batch);
+  if (!batch_drawn_) draw_batch(rng, agent_batch, compute);
   batch_drawn_ = false;
   typename Agent::Stats sac;
   // The critic step (SAC parameters) and the learner's step read the same inputs and write
@@ -162,26 +162,26 @@ void MetaTrainer<Tasks, Learner, Agent>::rl_update(Rng& rng, Stats& stats, bool 
   Rng latent_rng(rng());
   CriticStepOf critic{agent_, agent_batch, rng, sac,
                       config_.threads > 1 && batch_.size() >= config_.parallel_latent_min_rows};
-  stats.latent = learner_.update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng, critic);
-  learner_.rebuild_actor_input(batch_, agent_batch.obs);
+  stats.latent = learner_.update(batch_, config_.meta_batch, config_.batch_per_task, latent_rng, critic, compute);
+  learner_.rebuild_actor_input(batch_, agent_batch.obs, compute);
   bool actor_done = false;
-  if constexpr (requires { agent_.begin_actor_update(agent_batch.obs, rng); }) {
+  if constexpr (requires { agent_.begin_actor_update(agent_batch.obs, rng, compute); }) {
     if (draw_next) {
       // After the actor step's draws nothing of this update uses rng, batch_ or the learner's
       // input buffers, and psi_l has had its step: the next update's batch (the next draws from
       // rng, as in sequence) is built beside the rest of the actor step, into the other buffer.
       // Without a lane it simply runs first; either way the bits are those of one update after
       // the other.
-      agent_.begin_actor_update(agent_batch.obs, rng);
+      agent_.begin_actor_update(agent_batch.obs, rng, compute);
       Batch<S>& next = agent_batches_[1 - current_batch_];
-      auto next_batch = [&] { draw_batch(rng, next); };
-      detail::run_beside(next_batch, [&] { agent_.finish_actor_update(agent_batch.obs, sac); });
+      auto next_batch = [&] { draw_batch(rng, next, compute.without_lane()); };
+      detail::run_beside(compute, next_batch, [&] { agent_.finish_actor_update(agent_batch.obs, sac, false, compute); });
       current_batch_ = 1 - current_batch_;
       batch_drawn_ = true;
       actor_done = true;
     }
   }
-  if (!actor_done) agent_.update_actor(agent_batch.obs, rng, sac);
+  if (!actor_done) agent_.update_actor(agent_batch.obs, rng, sac, false, compute);
   stats.sac = sac;
   stats.finite = stats.finite && sac.finite && stats.latent.finite;
 }
