@@ -46,6 +46,7 @@
 #include <simbelief/rl/twin_critic.hpp>
 
 #include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/belief/bisim_belief_learner_config.hpp>
 #include <simbelief/belief/bisimulation.hpp>
 #include <simbelief/belief/context_encoder.hpp>
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
