@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
-// SimBelief on Point-Robot-Sparse (docs/algorithm.md §6.2, §7): train, evaluate in and out of distribution.
+// SimBelief (or a baseline: --algorithm) on Point-Robot-Sparse (docs/algorithm.md §6.2, §7): train,
+// evaluate in and out of distribution.
 //   point_robot_sparse --preset fast --seed 1 --out results/point_fast_s1
+//   point_robot_sparse --algorithm varibad --preset fast --seed 1 --out results/point_varibad_fast_s1
 #include "common/meta_run.hpp"
 
 #include <simbelief/presets/point_robot.hpp>
@@ -30,7 +32,8 @@ int main(int argc, char** argv) {
   ex.default_out = "results/point_robot_sparse";
   ex.presets = {{"fast", sb::presets::point_robot::fast},  // include/simbelief/presets/point_robot.hpp
                 {"reference", sb::presets::point_robot::reference}};
-  ex.default_eval_every = [](const std::string& preset) { return preset == "reference" ? 20L : 10L; };
+  ex.native_presets = {{"varibad", sb::presets::point_robot::varibad_native}};  // presets/varibad.hpp
+  ex.default_eval_every = [](const std::string& preset) { return preset == "fast" ? 10L : 20L; };
   ex.env_flags = {"--ood-radius"};
   ex.env_usage = "[--ood-radius R]...   (an OOD task set with goals on the semicircle of radius R; repeatable)";
   ex.apply_env_flag = [](const std::string& flag, const std::vector<std::string>& values, PointRobotEnv& env) {

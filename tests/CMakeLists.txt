@@ -37,7 +37,8 @@ add_executable(simbelief_tests
   rl/test_task_replay.cpp
   env/test_point_robot.cpp
   env/test_bamdp_wrapper.cpp
-  env/test_panda.cpp)
+  env/test_panda.cpp
+  exploration/test_exploration.cpp)
 target_include_directories(simbelief_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(simbelief_tests PRIVATE simbelief::simbelief doctest::doctest nlohmann_json::nlohmann_json)
 simbelief_target_options(simbelief_tests)
@@ -104,6 +105,10 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   add_test(NAME config_and_eval_only COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/config_and_eval_only.sh
            $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(config_and_eval_only PROPERTIES TIMEOUT 600)
+  # The VariBAD baseline through the example: matched = the latent-off bits, labels, native preset,
+  # refused values, resume after kill -9.
+  add_test(NAME varibad COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/varibad.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(varibad PROPERTIES TIMEOUT 600)
   # tools/: every plot rendered from a tiny training with dumps, and a tiny multi-seed sweep.
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)

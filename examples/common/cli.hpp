@@ -28,6 +28,7 @@ namespace fs = std::filesystem;
 
 // Defined in meta_run.hpp (parse_cli, a template, uses them; the smaller examples do not).
 inline const std::vector<std::string>& ablations();
+inline const std::vector<std::string>& algorithms();
 inline fs::path resolve_checkpoint(const std::string& path);
 
 /// The flags that are not part of the config.
@@ -42,7 +43,7 @@ struct Cli {
   std::string export_policy;
   long progress_every = 60;  ///< seconds between plain progress lines when stdout is not a terminal (0: every iteration)
   // Config overrides given as flags (they replace the file's values).
-  std::optional<std::string> preset, ablation, products;
+  std::optional<std::string> preset, algorithm, ablation, products;
   std::optional<std::uint64_t> seed;
   std::optional<long> iterations, eval_every, threads, rl_updates, vae_updates, checkpoint_every;
   bool dump_beliefs = false;
@@ -204,9 +205,17 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
   Cli c;
   std::vector<std::string> presets;
   for (const auto& p : ex.presets) presets.push_back(p.first);
-  CLI::App app("Trains and evaluates SimBelief on " + ex.environment + " (docs/workflow.md).", program);
+  std::string native_for;  // the baselines with a native preset here
+  for (const auto& p : ex.native_presets) native_for += (native_for.empty() ? "" : ", ") + p.first;
+  if (!ex.native_presets.empty()) presets.push_back("native");
+  CLI::App app("Trains and evaluates SimBelief, or a baseline, on " + ex.environment + " (docs/workflow.md).", program);
   prepare_app(app);
-  value_flag(app, "--preset", joined(presets, "|"), "the preset (default " + presets.front() + ")",
+  value_flag(app, "--algorithm", joined(algorithms(), "|"),
+             "the method: SimBelief (default) or a baseline in its off-policy form (docs/baselines.md)",
+             [&c](const std::string& v) { c.algorithm = one_of("--algorithm", v, algorithms()); });
+  value_flag(app, "--preset", joined(presets, "|"),
+             "the preset (default " + presets.front() + "; a baseline gets SimBelief's values with its own learner" +
+                 (native_for.empty() ? std::string(")") : ", or with native its own values: " + native_for + ")"),
              [&c, presets](const std::string& v) { c.preset = one_of("--preset", v, presets); });
   integer_flag(app, "--seed", "S", "the seed: task set, initialisation, training (default 1)",
                [&c](long v) { c.seed = std::uint64_t(v); }, 0);

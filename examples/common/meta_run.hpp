@@ -36,6 +36,7 @@ namespace fs = std::filesystem;
 
 /// The run-level part of a config ("run" in config.json).
 struct RunConfig {
+  std::string algorithm = "simbelief";  ///< simbelief, or a baseline (algorithms())
   std::string preset = "fast";
   std::uint64_t seed = 1;
   long eval_every = -1;          ///< -1: the preset's
@@ -46,12 +47,32 @@ struct RunConfig {
 template <class V, class C>
   requires std::same_as<std::remove_const_t<C>, RunConfig>
 void describe(V& v, C& c) {
+  v("algorithm", c.algorithm);
   v("preset", c.preset);
   v("seed", c.seed);
   v("eval_every", c.eval_every);
   v("ablation", c.ablation);
   v("checkpoint_every", c.checkpoint_every);
   v("dump_beliefs", c.dump_beliefs);
+}
+
+/// The methods an example trains (docs/baselines.md): SimBelief and the baselines built so far.
+inline const std::vector<std::string>& algorithms() {
+  static const std::vector<std::string> known{"simbelief", "varibad"};
+  return known;
+}
+
+/// summary.json's "variant" of an algorithm under a preset: the off-policy (SAC) form, for a
+/// baseline also whether its preset is SimBelief's with the baseline's learner (matched) or the
+/// baseline's own values (native).
+inline std::string algorithm_variant(const std::string& algorithm, const std::string& preset) {
+  if (algorithm == "simbelief") return "sac";
+  return preset == "native" ? "sac-native" : "sac-matched";
+}
+
+/// The name printed at the start of a run.
+inline std::string algorithm_title(const std::string& algorithm) {
+  return algorithm == "varibad" ? "VariBAD (off-policy)" : "SimBelief";
 }
 
 inline const std::vector<std::string>& ablations() {
@@ -84,6 +105,9 @@ struct Example {
   std::string environment;  ///< e.g. "PointRobotSparse" (config.json's "environment", checked on load)
   std::string default_out;  ///< --out when not given
   std::vector<std::pair<std::string, std::function<TrainerConfig()>>> presets;  ///< the first is the default
+  /// A baseline's own values for this suite ("--preset native"), by algorithm (e.g. "varibad");
+  /// the other presets give a baseline SimBelief's values with the baseline's learner (matched).
+  std::vector<std::pair<std::string, std::function<TrainerConfig()>>> native_presets;
   std::function<long(const std::string& preset)> default_eval_every;
   Env env{};                ///< the default environment part
   /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
@@ -129,10 +153,23 @@ Json config_document(const Ex& ex, const Effective<Ex>& e) {
   return j;
 }
 
+/// The trainer config of `algorithm` under preset `name`: SimBelief's preset, turned into the
+/// baseline's learner for a baseline (matched), or the baseline's own values for "native".
 template <class Ex>
-typename Ex::TrainerConfig preset_config(const Ex& ex, const std::string& name) {
+typename Ex::TrainerConfig preset_config(const Ex& ex, const std::string& name, const std::string& algorithm) {
+  bool known = false;
+  for (const auto& a : algorithms()) known = known || a == algorithm;
+  if (!known) throw ConfigFileError("run.algorithm: unknown algorithm \"" + algorithm + "\" (" + joined(algorithms(), "|") + ")");
+  if (name == "native") {
+    if (algorithm == "simbelief")
+      throw ConfigFileError("run.preset: \"native\" is a baseline's own values (with run.algorithm varibad); "
+                            "SimBelief's presets are its own");
+    for (const auto& [a, make] : ex.native_presets)
+      if (a == algorithm) return make();
+    throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for " + algorithm + " yet");
+  }
   for (const auto& [n, make] : ex.presets)
-    if (n == name) return make();
+    if (n == name) return algorithm == "varibad" ? sb::presets::varibad(make()) : make();
   throw ConfigFileError("run.preset: unknown preset \"" + name + "\"");
 }
 
@@ -155,13 +192,15 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
         throw ConfigFileError("environment: \"" + environment + "\" is not this program's (\"" + ex.environment + "\")");
       top("run", e.run);
       if (cli.preset) e.run.preset = *cli.preset;
-      e.trainer = preset_config(ex, e.run.preset);
+      if (cli.algorithm) e.run.algorithm = *cli.algorithm;
+      e.trainer = preset_config(ex, e.run.preset, e.run.algorithm);
       top("tasks", e.env);
       top("trainer", e.trainer);
       top.finish();
     } else {
       if (cli.preset) e.run.preset = *cli.preset;
-      e.trainer = preset_config(ex, e.run.preset);
+      if (cli.algorithm) e.run.algorithm = *cli.algorithm;
+      e.trainer = preset_config(ex, e.run.preset, e.run.algorithm);
     }
     bool ok = false;
     for (const auto& k : ablations()) ok = ok || e.run.ablation == k;
@@ -248,10 +287,10 @@ int main(int argc, char** argv, const Ex& ex) {
     }
     what = "in checkpoint " + ckpt.string();
     if (resume) require_same_run(program, ckpt, *doc, fs::path(cli.resume) / "config.json");
-    if (resume && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
+    if (resume && (cli.preset || cli.algorithm || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                    cli.vae_updates || cli.dump_beliefs || !cli.env_values.empty() || !cli.out.empty()))
       die(program, "--resume takes the run's configuration from its checkpoint; only --threads, --checkpoint-every and --progress-every may be given");
-    if (eval_only && (cli.preset || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
+    if (eval_only && (cli.preset || cli.algorithm || cli.seed || cli.iterations || cli.eval_every || cli.ablation || cli.rl_updates || cli.products ||
                       cli.vae_updates || cli.checkpoint_every))
       die(program, "--eval-only takes the run's configuration from its checkpoint; only --episodes, --threads, --out, "
                     "--overwrite, --dump-beliefs, --export-policy and the environment's OOD flags may be given");
@@ -287,6 +326,8 @@ int main(int argc, char** argv, const Ex& ex) {
                                      .progress_every = double(cli.progress_every),
                                      .overwrite = cli.overwrite,
                                      .export_policy = cli.export_policy,
+                                     .algorithm = e.run.algorithm,
+                                     .variant = algorithm_variant(e.run.algorithm, e.run.preset),
                                      .preset = e.run.preset,
                                      .ablation = e.run.ablation};
   std::optional<sb::MetaRun<typename Ex::Trainer>> run;
@@ -307,8 +348,8 @@ int main(int argc, char** argv, const Ex& ex) {
       run->evaluate_only(ckpt, out, cli.episodes > 0 ? cli.episodes : e.trainer.wrapper.episodes_per_task);
       return 0;
     }
-    std::printf("SimBelief, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n", ex.environment.c_str(),
-                e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
+    std::printf("%s, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n",
+                algorithm_title(e.run.algorithm).c_str(), ex.environment.c_str(), e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
                 long(e.trainer.threads), e.run.ablation.c_str());
     std::fflush(stdout);  // before the first progress line, also when redirected
     if (resume) run->resume(false);  // checked above, allowing the flags a resume may change

@@ -55,6 +55,11 @@
 
 #include <simbelief/model/latent_dynamics.hpp>
 
+#include <simbelief/exploration/discounted_return.hpp>
+#include <simbelief/exploration/linear_anneal.hpp>
+#include <simbelief/exploration/random_network_distillation.hpp>
+#include <simbelief/exploration/running_mean_std.hpp>
+
 #include <simbelief/training/iteration_stats.hpp>
 #include <simbelief/training/meta_run.hpp>
 #include <simbelief/training/meta_run_export.hpp>

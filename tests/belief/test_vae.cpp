@@ -28,10 +28,11 @@ sb::SequenceBatch<S> random_batch(sb::Dims dims, Index T, Index S_, sb::Rng& rng
   return batch;
 }
 
-VAEd::Config small_config(sb::RewardDecoding decoding, Index chunk = 1024) {
+VAEd::Config small_config(sb::RewardDecoding decoding, Index chunk = 1024,
+                          sb::RewardReduction reduction = sb::RewardReduction::mean) {
   return {.encoder = {.hidden_dim = 5, .latent_dim = 3, .action_embedding = 2, .state_embedding = 3,
                       .reward_embedding = 2},
-          .decoder = {.state_embedding = 4, .hidden = {5, 4}, .pair_chunk = chunk},
+          .decoder = {.state_embedding = 4, .hidden = {5, 4}, .pair_chunk = chunk, .reduction = reduction},
           .kl_weight = 0.7,
           .decoding = decoding};
 }
@@ -50,12 +51,14 @@ std::string config_error(F&& make) {
 }  // namespace
 
 TEST_CASE("VAE: ELBO gradients with respect to every encoder and decoder block (double)") {
+  for (sb::RewardReduction reduction : {sb::RewardReduction::mean, sb::RewardReduction::sum})
   for (sb::RewardDecoding decoding : {sb::RewardDecoding::all_positions, sb::RewardDecoding::past_only}) {
     const std::string label = name(decoding);
     CAPTURE(label);
+    CAPTURE(int(reduction));
     sb::Rng rng(21);
     const sb::Dims dims{.obs = 3, .act = 2};
-    VAEd vae(dims, small_config(decoding, 7), rng);  // chunk 7: runs straddle chunks and sequences
+    VAEd vae(dims, small_config(decoding, 7, reduction), rng);  // chunk 7: runs straddle chunks and sequences
     REQUIRE(vae.num_parameter_blocks() == 8);
     sb::fill_uniform(vae.encoder().parameters(2), rng, 0.2, 0.8);   // reward extractor: alive units
     sb::fill_uniform(vae.encoder().parameters(3), rng, -0.7, 0.7);  // GRU with nonzero biases
@@ -80,6 +83,7 @@ TEST_CASE("VAE: ELBO gradients with respect to every encoder and decoder block (
 }
 
 TEST_CASE("VAE: factorised reconstruction equals the naive all-pairs decoder (T = 5, 12; S = 3)") {
+  for (sb::RewardReduction reduction : {sb::RewardReduction::mean, sb::RewardReduction::sum})
   for (sb::RewardDecoding decoding : {sb::RewardDecoding::all_positions, sb::RewardDecoding::past_only})
     for (Index T : {5, 12})
       for (Index chunk : {1, 13, 1024})
@@ -91,7 +95,8 @@ TEST_CASE("VAE: factorised reconstruction equals the naive all-pairs decoder (T 
           CAPTURE(embedding);
           sb::Rng rng(30 + T);
           const sb::Dims dims{.obs = 3, .act = 2};
-          VAEd::Config config = small_config(decoding, chunk);
+          CAPTURE(int(reduction));
+          VAEd::Config config = small_config(decoding, chunk, reduction);
           config.decoder.state_embedding = embedding;
           config.decoder.hidden = {6, 5, 3};
           VAEd vae(dims, config, rng);
@@ -152,6 +157,15 @@ TEST_CASE("VAE: reconstruction aggregation hand values (docs/algorithm.md §9 it
     batch.rewards << 0.0, 1.0;
     // all: again 1.5.  past: t = 1: 0, t = 2: (0 + 1) / 2 -> 0.5.
     CHECK(vae.loss(batch, rng) == doctest::Approx(past ? 0.5 : 1.5).epsilon(1e-12));
+    // VariBAD's sum over decode positions (docs/baselines.md): rewards (1, 0), 3 beliefs.
+    // all: l_t = 1 + 0 for t = 0, 1, 2 -> 3.0 (T = 2 times the mean's).  past: t = 1: 1, t = 2: 1 -> 2.0.
+    VAEd summed(dims, {.encoder = {.hidden_dim = 4, .latent_dim = 2}, .decoder = {.reduction = sb::RewardReduction::sum},
+                       .kl_weight = 0.0, .decoding = decoding}, rng);
+    for (std::size_t i = n; i < summed.num_parameter_blocks(); ++i) summed.parameters(i).setZero();
+    batch.rewards << 1.0, 0.0;
+    sb::Rng r3 = rng, r4 = rng;
+    CHECK(summed.loss_and_gradients(batch, r3).reconstruction == doctest::Approx(past ? 2.0 : 3.0).epsilon(1e-12));
+    CHECK(summed.naive_loss(batch, r4) == doctest::Approx(past ? 2.0 : 3.0).epsilon(1e-12));
   }
   sb::Vector<double> per_latent = sb::Vector<double>::Constant(3, 0.5);
   CHECK(sb::detail::triangular_slice_sum(per_latent) == doctest::Approx(1.5));  // slices [0,1), [1,3)

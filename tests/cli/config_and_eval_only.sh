@@ -11,17 +11,7 @@
 set -euo pipefail
 bin="$1"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-dir=$(mktemp -d)
-trap 'rm -rf "$dir"' EXIT
-fails=0
-check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fails=$((fails + 1)); fi; }
-expect_error() {  # name, expected text, command...
-  local name="$1" text="$2"
-  shift 2
-  if "$@" > "$dir/err.log" 2>&1; then echo "FAIL: $name (accepted)"; fails=$((fails + 1)); return; fi
-  if grep -qF -- "$text" "$dir/err.log"; then echo "ok: $name"; else
-    echo "FAIL: $name: expected '$text' in:"; cat "$dir/err.log"; fails=$((fails + 1)); fi
-}
+source "$(dirname "$0")/checks.sh"
 strip_wall() { cut -d, -f1,2,4- "$1"; }
 args=(--preset fast --seed 5 --iterations 2 --eval-every 1 --rl-updates 20 --vae-updates 2 --threads 1
       --checkpoint-every 2 --ood-radius 1.2)
@@ -188,7 +178,7 @@ expect_flag_error "invalid value '+5' for --seed (an integer >= 0)" --seed +5
 expect_flag_error "invalid value '0' for --iterations (an integer >= 1)" --iterations 0
 expect_flag_error "invalid value '-2' for --rl-updates (an integer >= 0)" --rl-updates -2
 expect_flag_error "invalid value '257' for --threads (an integer from 1 to 256" --threads 257
-expect_flag_error "invalid value 'slow' for --preset (one of fast, reference)" --preset slow
+expect_flag_error "invalid value 'slow' for --preset (one of fast, reference, native)" --preset slow
 expect_flag_error "invalid value 'sideways' for --ablation (one of none, latent-off," --ablation sideways
 expect_flag_error "invalid value 'fp16' for --products (one of float32, bfloat16)" --products fp16
 expect_flag_error "invalid value '' for --out (a non-empty path)" --out ""

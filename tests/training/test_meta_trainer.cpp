@@ -5,6 +5,7 @@
 #include <simbelief/env/point_robot.hpp>
 #include <simbelief/core/checkpoint.hpp>
 #include <simbelief/core/serialization.hpp>
+#include <simbelief/presets/varibad.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include <algorithm>
@@ -305,7 +306,15 @@ TEST_CASE("MetaTrainer: RL updates at 2048 rows give the same bits on 1, 2, 3 or
   }
 }
 
-TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {
+namespace {
+struct LearningResult {
+  double trained_success, random_success, trained_return, seconds;
+};
+// A small seeded training on Point-Robot-Sparse (40 iterations, about 20 s on 2 cores), then the
+// deterministic policy and the random policy (uniform actions in [-1, 1]^2) on the same eval tasks
+// and start-state stream. `method` turns the config into the method under test.
+template <class Method>
+LearningResult point_robot_learning(Method&& method) {
   const auto start = std::chrono::steady_clock::now();
   sb::Rng task_rng(3);
   sb::PointRobotTasks tasks({.num_tasks = 40, .num_train = 30, .num_eval = 10}, task_rng);
@@ -332,6 +341,7 @@ TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doc
   c.batch_per_task = 64;
   c.threads = 2;
   c.fix_warmup_actions = true;
+  c = method(c);
   sb::Rng rng(11);
   Trainer trainer(tasks, c, rng);
   while (!trainer.step(rng)) {
@@ -339,7 +349,6 @@ TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doc
   const auto eval_tasks = trainer.task_list(tasks, tasks.eval_tasks());
   sb::Rng eval_rng(21);
   const auto trained = trainer.evaluate(eval_tasks, eval_rng);
-  // The random policy: uniform actions in [-1, 1]^2, same tasks and start-state stream.
   sb::Rng random_rng(21), action_rng(5);
   double random_success = 0;
   for (const auto& goal : eval_tasks) {
@@ -358,9 +367,55 @@ TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doc
   }
   random_success /= double(eval_tasks.size());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("SimBelief point robot: eval success %.2f (random policy %.2f), return %.1f, %.0f s\n", trained.success,
-              random_success, trained.return_mean, seconds);
-  CHECK(trained.success >= random_success + 0.3);
+  return {trained.success, random_success, trained.return_mean, seconds};
+}
+}  // namespace
+
+TEST_CASE("SimBelief learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {
+  const LearningResult r = point_robot_learning([](Trainer::Config c) { return c; });
+  std::printf("SimBelief point robot: eval success %.2f (random policy %.2f), return %.1f, %.0f s\n", r.trained_success,
+              r.random_success, r.trained_return, r.seconds);
+  CHECK(r.trained_success >= r.random_success + 0.3);
+}
+
+TEST_CASE("VariBAD (off-policy) learns Point-Robot-Sparse well above a random policy" * doctest::test_suite("learning")) {
+  const LearningResult r = point_robot_learning([](Trainer::Config c) { return sb::presets::varibad(c); });
+  std::printf("VariBAD point robot: eval success %.2f (random policy %.2f), return %.1f, %.0f s\n", r.trained_success,
+              r.random_success, r.trained_return, r.seconds);
+  CHECK(r.trained_success >= r.random_success + 0.3);
+}
+
+TEST_CASE("VariBAD presets: the latent belief off, BOReL's native values, the agent sees [o, mu_r, logvar_r]") {
+  const Trainer::Config fast = sb::presets::point_robot::fast();
+  const Trainer::Config matched = sb::presets::varibad(fast);
+  CHECK(fast.learner.latent_belief);
+  CHECK_FALSE(matched.learner.latent_belief);
+  CHECK(matched.learner.belief.offset == sb::OffsetMode::none);
+  CHECK(sb::presets::varibad(matched).learner.latent_belief == matched.learner.latent_belief);  // idempotent
+  CHECK(matched.learner.vae.encoder.latent_dim == fast.learner.vae.encoder.latent_dim);  // matched: SimBelief's sizes
+  CHECK(matched.agent.grad_clip_value == 18);
+  const Trainer::Config native = sb::presets::point_robot::varibad_native();
+  CHECK_FALSE(native.learner.latent_belief);
+  CHECK(native.learner.vae.encoder.latent_dim == 5);
+  CHECK(native.agent.grad_clip_value == 0);
+  CHECK(native.iterations == 4000);
+  CHECK(native.agent.gamma == 0.9);
+  // The policy input under the native preset: d_o + 2K = 3 + 10 = 13 rows, [o, mu_r, logvar_r].
+  sb::Rng rng(8);
+  sb::BisimBeliefLearner<> learner({.obs = 3, .act = 2}, native.learner, rng);
+  REQUIRE(learner.agent_input_dim() == 13);
+  sb::BisimBeliefLearner<>::ActingState state;
+  learner.begin_meta_episode(state);
+  sb::Matrix<float> action(2, 1), next_obs(3, 1), reward(1, 1), x;
+  action << 0.3f, -0.2f;
+  next_obs << 0.1f, 0.4f, 0.0f;
+  reward << 1.0f;
+  learner.observe(action, next_obs, reward, false, state);
+  learner.agent_input(next_obs, state, x);
+  REQUIRE(x.rows() == 13);
+  CHECK(x.topRows(3) == next_obs);
+  CHECK(x.middleRows(3, 5) == state.mu_r);  // the mixture with weight 0 on b_l is b_r's mean exactly
+  for (sb::Index k = 0; k < 5; ++k) CHECK(x(8 + k, 0) == doctest::Approx(state.logvar_r(k, 0)).epsilon(1e-6));
 }
 
 TEST_CASE("MetaTrainer: a checkpoint resumes bit-identically; corrupt checkpoints are rejected") {

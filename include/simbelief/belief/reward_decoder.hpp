@@ -35,6 +35,20 @@ constexpr std::array<EnumName<RewardDecoding>, 2> enum_names(RewardDecoding) {
   }};
 }
 
+/// How a belief's reconstruction errors over its decode positions are reduced.
+enum class RewardReduction {
+  mean,  ///< the reference and BOReL: (1/T) sum_j (past_only: (1/t) sum_{j<t})
+  sum,   ///< VariBAD's original (vae_avg_reconstruction_terms = False): sum_j, T times larger
+};
+
+/// Names of the reductions in configs (core/describe.hpp).
+constexpr std::array<EnumName<RewardReduction>, 2> enum_names(RewardReduction) {
+  return {{
+      EnumName<RewardReduction>{RewardReduction::mean, "mean"},
+      EnumName<RewardReduction>{RewardReduction::sum, "sum"},
+  }};
+}
+
 /// The VAE reward decoder p_phi (docs/algorithm.md §1.8): r_hat = f([z, ReLU(Linear(d_o -> E)(o'))]) with
 /// ReLU hidden layers and a Linear(-> 1) output, torch-default init throughout.
 ///
@@ -59,6 +73,7 @@ class BasicRewardDecoder {
     Index state_embedding = 32;         ///< width of ReLU(Linear(d_o)) of o'; 0 drops the observation
     std::vector<Index> hidden{64, 32};  ///< ReLU hidden widths, at least one ([64, 32] point/panda, [64, 64] cheetah)
     Index pair_chunk = 1024;            ///< pair columns per pass through layers 2.. (a speed/memory knob)
+    RewardReduction reduction = RewardReduction::mean;  ///< over a belief's decode positions (mean: the reference)
     /// Lists the fields to a config visitor (JSON, --dump-config; core/describe.hpp).
     template <class V, class Self>
       requires std::same_as<std::remove_const_t<Self>, Config>
@@ -66,6 +81,7 @@ class BasicRewardDecoder {
       v("state_embedding", c.state_embedding);
       v("hidden", c.hidden);
       v("pair_chunk", c.pair_chunk);
+      v("reduction", c.reduction);
     }
   };
 
@@ -119,7 +135,7 @@ class BasicRewardDecoder {
         const bool past = decoding == RewardDecoding::past_only;
         for (Index j = 0; j < (past ? t : T); ++j) {
           const double e = double(r(0, j)) - double(rewards(0, j * sequences + s));
-          total += e * e / double(past ? t : T);
+          total += config_.reduction == RewardReduction::sum ? e * e : e * e / double(past ? t : T);
         }
       }
     }
@@ -167,6 +183,8 @@ class BasicRewardDecoder {
     detail::require(!c.hidden.empty(), where, "hidden", "must have at least one layer (size)", c.hidden.size());
     for (Index h : c.hidden) detail::require(h > 0, where, "hidden", "widths must be > 0", h);
     detail::require(c.pair_chunk > 0, where, "pair_chunk", "must be > 0", c.pair_chunk);
+    detail::require(c.reduction == RewardReduction::mean || c.reduction == RewardReduction::sum, where, "reduction",
+                    "must be mean or sum", static_cast<int>(c.reduction));
     return c;
   }
   static std::vector<BasicMLP<S>> make_extractor(Index obs_dim, const Config& c, Rng& rng) {
@@ -241,7 +259,7 @@ class BasicRewardDecoder {
         const Index len = std::min(N - col, j_end - j), a = s * (T + 1) + t, b = s * T + j;
         pairs_.middleCols(col, len) = (b_.middleCols(b, len).colwise() + a_.col(a)).cwiseMax(S(0));
         target_.middleCols(col, len) = rew_.middleCols(b, len);
-        weight_.middleCols(col, len).setConstant(S(1) / S(j_end));
+        weight_.middleCols(col, len).setConstant(config_.reduction == RewardReduction::sum ? S(1) : S(1) / S(j_end));
         runs_.push_back({col, len, a, b});
         col += len;
         j += len;

@@ -44,6 +44,8 @@ struct MetaRunConfig {
   double progress_every = 60;     ///< output not a terminal: a plain progress line at most this often (seconds; 0: every iteration)
   bool overwrite = false;         ///< a fresh run may replace the outputs of an earlier run in `out`
   std::filesystem::path export_policy{};  ///< after training, the policy as a C++ header (docs/export.md); empty: none
+  std::string algorithm = "simbelief";  ///< a label for summary.json: the method the config trains (e.g. "varibad")
+  std::string variant = "sac";          ///< a label for summary.json: its form (e.g. "sac-matched", "sac-native")
   std::string preset{};           ///< a label for summary.json (the preset the config came from)
   std::string ablation = "none";  ///< a label for summary.json
 };
@@ -221,6 +223,7 @@ class MetaRun {
     JsonValue j = JsonValue::object();
     j["format"] = "simbelief-config/1";
     JsonValue& run = j["run"];
+    run["algorithm"] = c.algorithm;
     run["preset"] = c.preset;
     run["seed"] = c.seed;
     run["eval_every"] = c.eval_every;

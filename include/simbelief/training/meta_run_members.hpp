@@ -16,6 +16,8 @@ void MetaRun<Trainer>::write_summary(double seconds) {
     entry["return"] = r.return_mean;
   }
   JsonValue s = JsonValue::object();
+  s["algorithm"] = config_.algorithm;
+  s["variant"] = config_.variant;
   s["preset"] = config_.preset;
   s["seed"] = config_.seed;
   s["iterations"] = trainer_.iteration();

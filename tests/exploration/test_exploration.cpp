@@ -1,0 +1,156 @@
+// SPDX-License-Identifier: MIT
+// exploration/running_mean_std.hpp, discounted_return.hpp, linear_anneal.hpp and
+// random_network_distillation.hpp: HyperX's bonus parts, against the hand values of
+// docs/baselines.md ("HyperX") and central differences.
+#include <doctest/doctest.h>
+#include <simbelief/core/serialization.hpp>
+#include <simbelief/exploration/discounted_return.hpp>
+#include <simbelief/exploration/linear_anneal.hpp>
+#include <simbelief/exploration/random_network_distillation.hpp>
+#include <simbelief/exploration/running_mean_std.hpp>
+
+#include "support/allocation_counter.hpp"
+#include "support/gradcheck.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+namespace sb = simbelief;
+
+namespace {
+template <class F>
+std::string config_error(F&& make) {
+  try {
+    make();
+  } catch (const sb::ConfigError& e) {
+    return e.what();
+  }
+  return "<no ConfigError>";
+}
+}  // namespace
+
+TEST_CASE("RunningMeanStd: HyperX's batch update by the parallel-variance formula (hand values)") {
+  sb::RunningMeanStd s;
+  CHECK(s.mean() == 0.0);
+  CHECK(s.variance() == 1.0);
+  CHECK(s.count() == 1e-4);
+  const double batch[] = {1.0, 3.0};  // mean 2, unbiased variance 2
+  s.update(batch, 2);
+  CHECK(s.mean() == doctest::Approx(1.9999000).epsilon(1e-7));
+  CHECK(s.variance() == doctest::Approx(2.0001500).epsilon(1e-7));
+  CHECK(s.count() == doctest::Approx(2.0001).epsilon(1e-12));
+  CHECK(s.scale(1.0) == doctest::Approx(0.7070803).epsilon(1e-6));  // 1 / sqrt(2.00015 + 1e-8)
+  // A second batch [2, 2] (mean 2, variance 0): mean (2.0001 * 1.9999 + 2 * 2) / 4.0001 = 1.99995,
+  // variance (2.00015 * 2.0001 + 0 + delta^2 ...) / 4.0001 = 1.0001 (delta = 1e-4 adds 1e-12).
+  const double twos[] = {2.0, 2.0};
+  sb::RunningMeanStd a = s;
+  a.update(twos, 2);
+  CHECK(a.mean() == doctest::Approx(1.99995).epsilon(1e-9));
+  CHECK(a.variance() == doctest::Approx(1.0001).epsilon(1e-7));
+  CHECK(a.count() == doctest::Approx(4.0001).epsilon(1e-12));
+  const double one[] = {7.0};
+  a.update(one, 1);  // a single value: no batch variance of its own
+  CHECK(a.finite());
+  const double bad[] = {std::nan("")};
+  a.update(bad, 1);
+  CHECK_FALSE(a.finite());
+  CHECK(config_error([&] { a.update(bad, 0); }) == "RunningMeanStd: n must be >= 1, got 0");
+  // Round trip through an archive.
+  std::stringstream buffer;
+  sb::OutputArchive out(buffer);
+  s.serialize(out);
+  sb::RunningMeanStd back;
+  sb::InputArchive in(buffer);
+  back.serialize(in);
+  CHECK(back.mean() == s.mean());
+  CHECK(back.variance() == s.variance());
+  CHECK(back.count() == s.count());
+}
+
+TEST_CASE("DiscountedReturnTracker and LinearAnneal: hand values") {
+  sb::DiscountedReturnTracker r(0.99);
+  CHECK(r.push(1, false) == 1.0);
+  CHECK(r.push(1, true) == doctest::Approx(1.99).epsilon(1e-15));  // the episode ends here
+  CHECK(r.push(1, false) == 1.0);                                   // and the next starts from 0
+  sb::DiscountedReturnTracker s(0.99);
+  s.push(1, false);
+  s.push(1, false);
+  CHECK(s.push(1, false) == doctest::Approx(2.9701).epsilon(1e-15));
+  s.reset();
+  CHECK(s.value() == 0.0);
+  CHECK(config_error([] { sb::DiscountedReturnTracker(1.5); }) == "DiscountedReturnTracker: gamma must be in [0, 1], got 1.5");
+  const sb::LinearAnneal w(2e7);
+  CHECK(w(5e6) == doctest::Approx(0.75).epsilon(1e-15));
+  CHECK(w(0) == 1.0);
+  CHECK(w(2e7) == 0.0);
+  CHECK(w(3e7) == 0.0);  // clamped past the budget
+  CHECK(config_error([] { sb::LinearAnneal(0); }) == "LinearAnneal: total must be > 0, got 0");
+}
+
+TEST_CASE("RandomNetworkDistillation: bonus hand value, the prior's scaled initialisation, no gradient into the prior") {
+  using RND = sb::BasicRandomNetworkDistillation<double>;
+  // Bonus: prior output (1, 2), predictor output (0, 0) -> (1 + 4) / 2 = 2.5.
+  sb::Rng rng(3);
+  RND rnd(2, 4, {.embedding = 3, .hidden = {}, .output_dim = 2}, rng);
+  rnd.prior_state_embedding().parameters().setZero();
+  rnd.prior_belief_embedding().parameters().setZero();
+  rnd.prior_trunk().parameters().setZero();
+  rnd.prior_trunk().bias_view(0) << 1.0, 2.0;
+  rnd.predictor().parameters().setZero();
+  const sb::Matrix<double> state = sb::Matrix<double>::Random(2, 3), belief = sb::Matrix<double>::Random(4, 3);
+  const sb::Matrix<double> bonus = rnd.bonus(state, belief);
+  REQUIRE(bonus.rows() == 1);
+  REQUIRE(bonus.cols() == 3);
+  for (int j = 0; j < 3; ++j) CHECK(bonus(0, j) == 2.5);
+
+  // The prior: torch's default init times 10. A Linear(2 -> 64) has |w| <= 1/sqrt(2) unscaled,
+  // 7.0711 scaled; the stored weights are exactly 10 times a plain layer drawn from the same stream.
+  sb::Rng r1(5), r2(5);
+  const sb::BasicLinear<double> plain(2, 64, {.activation = sb::Activation::relu}, r1);
+  const RND scaled(2, 6, {}, r2);
+  CHECK(scaled.prior_state_embedding().parameters() == plain.parameters() * 10.0);
+  const double bound = 10.0 / std::sqrt(2.0);
+  CHECK(bound == doctest::Approx(7.0711).epsilon(1e-5));
+  CHECK(scaled.prior_state_embedding().parameters().cwiseAbs().maxCoeff() <= bound);
+  CHECK(scaled.prior_state_embedding().parameters().cwiseAbs().maxCoeff() > 0.9 * bound);
+
+  // The predictor's loss: central differences on every predictor parameter; the prior is untouched
+  // by update(), and the bonus falls as the predictor learns the prior.
+  sb::Rng r3(7);
+  RND learner(3, 4, {.embedding = 5, .hidden = {6, 5}, .output_dim = 4, .optimizer = {.lr = 1e-2}}, r3);
+  sb::Matrix<double> s(3, 8), b(4, 8);
+  sb::fill_standard_normal(s, r3);
+  sb::fill_standard_normal(b, r3);
+  learner.loss_and_gradients(s, b);
+  const Eigen::VectorXd analytic = learner.predictor().gradients();
+  auto loss = [&] {
+    const sb::Matrix<double>& target = learner.prior(s, b);
+    sb::Matrix<double> x(7, 8);
+    x.topRows(3) = s;
+    x.bottomRows(4) = b;
+    const sb::Matrix<double> diff = target - learner.predictor().predict(x);
+    return diff.squaredNorm() / double(diff.size());
+  };
+  CHECK(analytic.norm() > 0);
+  CHECK(sb::test::check_gradient(loss, learner.predictor().parameters(), analytic).relative_error < 1e-6);
+  CHECK(learner.bonus(s, b).mean() == doctest::Approx(loss()).epsilon(1e-12));  // the mean bonus is the loss
+  const sb::Vector<double> prior_before = learner.prior_trunk().parameters();
+  const double first = learner.bonus(s, b).mean();
+  for (int i = 0; i < 200; ++i) learner.update(s, b);
+  CHECK(learner.prior_trunk().parameters() == prior_before);
+  CHECK(learner.bonus(s, b).mean() < 0.5 * first);
+
+  // Allocation-free after warm-up; invalid configs name the field.
+  sb::test::AllocationScope allocations;
+  for (int i = 0; i < 2; ++i) {
+    learner.update(s, b);
+    learner.bonus(s, b);
+  }
+  CHECK(allocations.count() == 0);
+  sb::Rng r4(1);
+  CHECK(config_error([&] { RND(2, 4, {.output_dim = 0}, r4); }) ==
+        "RandomNetworkDistillation::Config: output_dim must be > 0, got 0");
+  CHECK(config_error([&] { RND(2, 4, {.prior_weight_scale = -1}, r4); }) ==
+        "RandomNetworkDistillation::Config: prior_weight_scale must be finite and > 0, got -1");
+}
