@@ -5,6 +5,7 @@
 // updates; the VAE updates run beside the RL updates with threads = 2).
 #include <simbelief/simbelief.hpp>
 #include <simbelief/presets/point_robot.hpp>
+#include <simbelief/presets/varibad.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
 #include "peak.hpp"
@@ -135,5 +136,26 @@ static void iteration_args(benchmark::internal::Benchmark* b) {
         if (threads == 2 || timed_iteration == 2) b->Args({threads, products, timed_iteration});
 }
 BENCHMARK(BM_ReferenceIteration)->Apply(iteration_args)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+// One iteration of the point robot's `fast` preset for SimBelief (algorithm 0) and for the VariBAD
+// baseline on the same preset (algorithm 1, presets/varibad.hpp: the matched form), side by side
+// in one run: seconds per iteration of each at equal sizes, schedule and env steps. Timed just
+// after the initial pool, 2 threads.
+static void BM_FastIteration(benchmark::State& state) {
+  sb::Rng rng(4);
+  Trainer::Config c = sb::presets::point_robot::fast();
+  if (state.range(0) == 1) c = sb::presets::varibad(c);
+  c.iterations = 1000000;
+  c.threads = 2;
+  Trainer trainer = make_trainer(c, rng);
+  trainer.step(rng);  // the first iteration also fills the initial pool
+  for (auto _ : state) trainer.step(rng);
+  const auto& s = trainer.last_stats();
+  state.SetLabel(state.range(0) == 1 ? "varibad (matched)" : "simbelief");
+  state.counters["collection_s"] = s.collection_seconds;
+  state.counters["rl_updates_s"] = s.rl_seconds;
+  state.counters["vae_updates_s"] = s.vae_seconds;
+}
+BENCHMARK(BM_FastIteration)->Arg(0)->Arg(1)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
 
 BENCHMARK_MAIN();
