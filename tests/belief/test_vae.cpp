@@ -10,6 +10,7 @@
 #include <string>
 
 #include "support/allocation_counter.hpp"
+#include "support/config_error.hpp"
 #include "support/gradcheck.hpp"
 
 namespace {
@@ -39,15 +40,7 @@ VAEd::Config small_config(sb::RewardDecoding decoding, Index chunk = 1024,
 
 std::string name(sb::RewardDecoding d) { return d == sb::RewardDecoding::all_positions ? "all_positions" : "past_only"; }
 
-template <class F>
-std::string config_error(F&& make) {
-  try {
-    make();
-  } catch (const sb::ConfigError& e) {
-    return e.what();
-  }
-  return "<no ConfigError>";
-}
+using simbelief::test::config_error;
 }  // namespace
 
 TEST_CASE("VAE: ELBO gradients with respect to every encoder and decoder block (double)") {

@@ -10,6 +10,7 @@
 #include <simbelief/exploration/running_mean_std.hpp>
 
 #include "support/allocation_counter.hpp"
+#include "support/config_error.hpp"
 #include "support/gradcheck.hpp"
 
 #include <cmath>
@@ -19,15 +20,7 @@
 namespace sb = simbelief;
 
 namespace {
-template <class F>
-std::string config_error(F&& make) {
-  try {
-    make();
-  } catch (const sb::ConfigError& e) {
-    return e.what();
-  }
-  return "<no ConfigError>";
-}
+using simbelief::test::config_error;
 }  // namespace
 
 TEST_CASE("RunningMeanStd: HyperX's batch update by the parallel-variance formula (hand values)") {
