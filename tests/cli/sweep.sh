@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # tools/sweep: a tiny sweep of 2 seeds, 2 runs at a time, then its results table; the runs equal
 # direct runs of the example with the same flags, and a second sweep into the same folder is refused
-# without touching the first one's files.
+# without touching the first one's files; an algorithms x seeds sweep names each run after its algorithm.
 # Usage: sweep.sh EXAMPLE_BINARY
 set -euo pipefail
 bin="$1"
@@ -28,6 +28,10 @@ if "$py" "$root/tools/sweep" --bin "$bin" --seeds 1 --jobs 1 --out "$dir/sweep" 
 else
   check "a second sweep is refused and reports the failure" 'grep -q "1 failed: fast_s1" "$dir/again.log" && grep -q "exists and is not empty" "$dir/sweep/fast_s1.log"'
 fi
+"$py" "$root/tools/sweep" --bin "$bin" --algorithms simbelief,varibad --seeds 3 --jobs 2 --out "$dir/both" -- "${tiny[@]}" > "$dir/both.log"
+check "an algorithms x seeds sweep: one run per algorithm, named after it" '[ -s "$dir/both/fast_s3/summary.json" ] && [ -s "$dir/both/varibad_fast_s3/summary.json" ]'
+check "each run trained its algorithm" 'grep -q "\"algorithm\": \"varibad\"" "$dir/both/varibad_fast_s3/summary.json" && grep -q "\"algorithm\": \"simbelief\"" "$dir/both/fast_s3/summary.json"'
+check "the table has a row per algorithm" 'grep -q "^| fast | 3 |" "$dir/both/results.md" && grep -q "^| varibad_fast | 3 |" "$dir/both/results.md"'
 check "the first sweep's files are untouched" '[ "$before" = "$(sha256sum "$dir/sweep/fast_s1/eval.csv")" ]'
 echo "$fails failed"
 [ "$fails" -eq 0 ]
