@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -104,14 +105,15 @@ inline std::string non_empty(const std::string& flag, const std::string& v) {
   return v;
 }
 
+/// Whether `v` is one of `names`.
+inline bool listed(const std::string& v, const std::vector<std::string>& names) {
+  return std::find(names.begin(), names.end(), v) != names.end();
+}
+
 inline std::string one_of(const std::string& flag, const std::string& v, const std::vector<std::string>& names) {
   std::string list;
-  bool ok = false;
-  for (const auto& n : names) {
-    ok = ok || n == v;
-    list += (list.empty() ? "" : ", ") + n;
-  }
-  if (!ok) throw FlagError(invalid_value(flag, v, "one of " + list));
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  if (!listed(v, names)) throw FlagError(invalid_value(flag, v, "one of " + list));
   return v;
 }
 

@@ -157,9 +157,8 @@ Json config_document(const Ex& ex, const Effective<Ex>& e) {
 /// baseline's learner for a baseline (matched), or the baseline's own values for "native".
 template <class Ex>
 typename Ex::TrainerConfig preset_config(const Ex& ex, const std::string& name, const std::string& algorithm) {
-  bool known = false;
-  for (const auto& a : algorithms()) known = known || a == algorithm;
-  if (!known) throw ConfigFileError("run.algorithm: unknown algorithm \"" + algorithm + "\" (" + joined(algorithms(), "|") + ")");
+  if (!listed(algorithm, algorithms()))
+    throw ConfigFileError("run.algorithm: unknown algorithm \"" + algorithm + "\" (" + joined(algorithms(), "|") + ")");
   if (name == "native") {
     if (algorithm == "simbelief")
       throw ConfigFileError("run.preset: \"native\" is a baseline's own values (with run.algorithm varibad); "
@@ -202,9 +201,7 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
       if (cli.algorithm) e.run.algorithm = *cli.algorithm;
       e.trainer = preset_config(ex, e.run.preset, e.run.algorithm);
     }
-    bool ok = false;
-    for (const auto& k : ablations()) ok = ok || e.run.ablation == k;
-    if (!ok) throw ConfigFileError("run.ablation: unknown ablation \"" + e.run.ablation + "\"");
+    if (!listed(e.run.ablation, ablations())) throw ConfigFileError("run.ablation: unknown ablation \"" + e.run.ablation + "\"");
   } catch (const ConfigFileError& err) {
     die(ex.program, "invalid config " + what + ": " + err.what());
   } catch (const Json::exception& err) {
@@ -349,7 +346,8 @@ int main(int argc, char** argv, const Ex& ex) {
       return 0;
     }
     std::printf("%s, %s, preset %s, seed %llu, %ld iterations, %ld threads, ablation %s\n",
-                algorithm_title(e.run.algorithm).c_str(), ex.environment.c_str(), e.run.preset.c_str(), static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
+                algorithm_title(e.run.algorithm).c_str(), ex.environment.c_str(), e.run.preset.c_str(),
+                static_cast<unsigned long long>(e.run.seed), long(e.trainer.iterations),
                 long(e.trainer.threads), e.run.ablation.c_str());
     std::fflush(stdout);  // before the first progress line, also when redirected
     if (resume) run->resume(false);  // checked above, allowing the flags a resume may change

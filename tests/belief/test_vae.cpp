@@ -10,7 +10,7 @@
 #include <string>
 
 #include "support/allocation_counter.hpp"
-#include "support/config_error.hpp"
+#include "env/config_error_check.hpp"
 #include "support/gradcheck.hpp"
 
 namespace {
@@ -40,7 +40,7 @@ VAEd::Config small_config(sb::RewardDecoding decoding, Index chunk = 1024,
 
 std::string name(sb::RewardDecoding d) { return d == sb::RewardDecoding::all_positions ? "all_positions" : "past_only"; }
 
-using simbelief::test::config_error;
+using simbelief::test::config_error_message;
 }  // namespace
 
 TEST_CASE("VAE: ELBO gradients with respect to every encoder and decoder block (double)") {
@@ -226,20 +226,20 @@ TEST_CASE("VAE: invalid configs throw ConfigError naming class, field and value"
   const sb::Dims dims{.obs = 3, .act = 2};
   sb::Rng rng(13);
   using V = sb::VAE<sb::GRU>;
-  CHECK(config_error([&] { V(dims, {.kl_weight = -1.0}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.kl_weight = -1.0}, rng); }) ==
         "VAE::Config: kl_weight must be finite and >= 0, got -1");
-  CHECK(config_error([&] { V(dims, {.kl_weight = std::nan("")}, rng); }).find("VAE::Config: kl_weight") == 0);
-  CHECK(config_error([&] { V(dims, {.decoding = static_cast<sb::RewardDecoding>(5)}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.kl_weight = std::nan("")}, rng); }).find("VAE::Config: kl_weight") == 0);
+  CHECK(config_error_message([&] { V(dims, {.decoding = static_cast<sb::RewardDecoding>(5)}, rng); }) ==
         "VAE::Config: decoding must be all_positions or past_only, got 5");
-  CHECK(config_error([&] { V(dims, {.encoder = {.latent_dim = 0}}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.encoder = {.latent_dim = 0}}, rng); }) ==
         "ContextEncoder::Config: latent_dim must be > 0, got 0");
-  CHECK(config_error([&] { V(dims, {.decoder = {.hidden = {}}}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.decoder = {.hidden = {}}}, rng); }) ==
         "BasicRewardDecoder::Config: hidden must have at least one layer (size), got 0");
-  CHECK(config_error([&] { V(dims, {.decoder = {.hidden = {64, 0}}}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.decoder = {.hidden = {64, 0}}}, rng); }) ==
         "BasicRewardDecoder::Config: hidden widths must be > 0, got 0");
-  CHECK(config_error([&] { V(dims, {.decoder = {.state_embedding = -1}}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.decoder = {.state_embedding = -1}}, rng); }) ==
         "BasicRewardDecoder::Config: state_embedding must be >= 0, got -1");
-  CHECK(config_error([&] { V(dims, {.decoder = {.pair_chunk = 0}}, rng); }) ==
+  CHECK(config_error_message([&] { V(dims, {.decoder = {.pair_chunk = 0}}, rng); }) ==
         "BasicRewardDecoder::Config: pair_chunk must be > 0, got 0");
-  CHECK(config_error([&] { sb::RewardDecoder(3, 0, {}, rng); }) == "BasicRewardDecoder: obs_dim must be > 0, got 0");
+  CHECK(config_error_message([&] { sb::RewardDecoder(3, 0, {}, rng); }) == "BasicRewardDecoder: obs_dim must be > 0, got 0");
 }

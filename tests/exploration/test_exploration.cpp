@@ -10,7 +10,7 @@
 #include <simbelief/exploration/running_mean_std.hpp>
 
 #include "support/allocation_counter.hpp"
-#include "support/config_error.hpp"
+#include "env/config_error_check.hpp"
 #include "support/gradcheck.hpp"
 
 #include <cmath>
@@ -20,7 +20,7 @@
 namespace sb = simbelief;
 
 namespace {
-using simbelief::test::config_error;
+using simbelief::test::config_error_message;
 }  // namespace
 
 TEST_CASE("RunningMeanStd: HyperX's batch update by the parallel-variance formula (hand values)") {
@@ -48,7 +48,7 @@ TEST_CASE("RunningMeanStd: HyperX's batch update by the parallel-variance formul
   const double bad[] = {std::nan("")};
   a.update(bad, 1);
   CHECK_FALSE(a.finite());
-  CHECK(config_error([&] { a.update(bad, 0); }) == "RunningMeanStd: n must be >= 1, got 0");
+  CHECK(config_error_message([&] { a.update(bad, 0); }) == "RunningMeanStd: n must be >= 1, got 0");
   // Round trip through an archive.
   std::stringstream buffer;
   sb::OutputArchive out(buffer);
@@ -72,13 +72,14 @@ TEST_CASE("DiscountedReturnTracker and LinearAnneal: hand values") {
   CHECK(s.push(1, false) == doctest::Approx(2.9701).epsilon(1e-15));
   s.reset();
   CHECK(s.value() == 0.0);
-  CHECK(config_error([] { sb::DiscountedReturnTracker(1.5); }) == "DiscountedReturnTracker: gamma must be in [0, 1], got 1.5");
+  CHECK(config_error_message([] { sb::DiscountedReturnTracker(1.5); }) ==
+        "DiscountedReturnTracker: gamma must be in [0, 1], got 1.5");
   const sb::LinearAnneal w(2e7);
   CHECK(w(5e6) == doctest::Approx(0.75).epsilon(1e-15));
   CHECK(w(0) == 1.0);
   CHECK(w(2e7) == 0.0);
   CHECK(w(3e7) == 0.0);  // clamped past the budget
-  CHECK(config_error([] { sb::LinearAnneal(0); }) == "LinearAnneal: total must be > 0, got 0");
+  CHECK(config_error_message([] { sb::LinearAnneal(0); }) == "LinearAnneal: total must be > 0, got 0");
 }
 
 TEST_CASE("RandomNetworkDistillation: bonus hand value, the prior's scaled initialisation, no gradient into the prior") {
@@ -142,8 +143,8 @@ TEST_CASE("RandomNetworkDistillation: bonus hand value, the prior's scaled initi
   }
   CHECK(allocations.count() == 0);
   sb::Rng r4(1);
-  CHECK(config_error([&] { RND(2, 4, {.output_dim = 0}, r4); }) ==
+  CHECK(config_error_message([&] { RND(2, 4, {.output_dim = 0}, r4); }) ==
         "RandomNetworkDistillation::Config: output_dim must be > 0, got 0");
-  CHECK(config_error([&] { RND(2, 4, {.prior_weight_scale = -1}, r4); }) ==
+  CHECK(config_error_message([&] { RND(2, 4, {.prior_weight_scale = -1}, r4); }) ==
         "RandomNetworkDistillation::Config: prior_weight_scale must be finite and > 0, got -1");
 }

@@ -208,8 +208,8 @@ class BisimBeliefLearner {
   void offset_critic_step(ConstMatrixRef<S> d_x, const Compute& compute = Compute{}) {
     if (config_.belief.offset == OffsetMode::none) return;
     belief_.zero_grad();
-    belief_.backward(d_x.middleRows(dims_.obs, layout_.latent), d_x.middleRows(dims_.obs + layout_.latent, layout_.latent),
-                     compute);
+    belief_.backward(d_x.middleRows(dims_.obs, layout_.latent),
+                     d_x.middleRows(dims_.obs + layout_.latent, layout_.latent), compute);
     offset_optim_.step(belief_);
   }
 
@@ -223,7 +223,8 @@ class BisimBeliefLearner {
   template <class Side>
   LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, Side&& side,
                             const Compute& compute);
-  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng, const Compute& compute = Compute{}) {
+  LatentStats latent_update(const Batch<S>& batch, Index tasks, Index per_task, Rng& rng,
+                            const Compute& compute = Compute{}) {
     return latent_update(batch, tasks, per_task, rng, [](const Compute&) {}, compute);
   }
 

@@ -116,7 +116,8 @@ class BasicRewardDecoder {
   /// As pair_loss, and accumulates the parameter gradients of `scale * sum`; dL/dz is then in
   /// latent_gradient(). Returns the unscaled sum.
   double pair_loss_and_gradients(ConstMatrixRef<S> z, ConstMatrixRef<S> next_obs, ConstMatrixRef<S> rewards,
-                                 Index sequences, RewardDecoding decoding, S scale, const Compute& compute = Compute{}) {
+                                 Index sequences, RewardDecoding decoding, S scale,
+                                 const Compute& compute = Compute{}) {
     return run_pairs(z, next_obs, rewards, sequences, decoding, true, scale, compute);
   }
   const Matrix<S>& latent_gradient() const noexcept { return dz_; }  ///< K x (T+1)S, time-major

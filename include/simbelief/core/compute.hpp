@@ -30,8 +30,8 @@ class Compute {
   constexpr bool has_lane() const noexcept { return lane_ != nullptr; }
   /// The same precision with no lane: for work that itself runs on the lane (nothing nests).
   constexpr Compute without_lane() const noexcept {
-    Compute c;
-    c.products_ = products_;
+    Compute c = *this;
+    c.lane_ = nullptr;
     return c;
   }
 

@@ -32,7 +32,8 @@ void dense_forward(const ConstMap<S>& weight, const S* bias, const Eigen::Matrix
       // Our own kernel starts from the bias and applies ReLU in its stores: y is written once. The
       // same bits as the three passes below (gemm.hpp, own_gemm::Epilogue).
       if (count > 1 &&
-          own_gemm_product(y_part, weight, x.middleCols(first, count), true, precision, {.bias = bias, .relu = act == Activation::relu})) {
+          own_gemm_product(y_part, weight, x.middleCols(first, count), true, precision,
+                           {.bias = bias, .relu = act == Activation::relu})) {
         if (act != Activation::identity && act != Activation::relu) {
           Eigen::ArrayWrapper<decltype(y_part)> a(y_part);
           apply_activation(act, a);
@@ -102,9 +103,10 @@ bool dense_backward_input(const ConstMap<S>& weight, const Matrix<S>& dz, Matrix
   auto columns = [&](Index first, Index count) {
     auto dx_part = dx.middleCols(first, count);
     if constexpr (std::is_same_v<S, float>) {
-      if (gate && count > 1 && own_gemm_product(dx_part, weight.transpose(), dz.middleCols(first, count), true, precision,
-                                              {.gate = below->data() + first * below->rows(),
-                                               .gate_ld = below->rows(), .gate_elu = below_act == Activation::elu}))
+      if (gate && count > 1 &&
+          own_gemm_product(dx_part, weight.transpose(), dz.middleCols(first, count), true, precision,
+                           {.gate = below->data() + first * below->rows(),
+                            .gate_ld = below->rows(), .gate_elu = below_act == Activation::elu}))
         return;
     }
     gemm_assign(dx_part, weight.transpose(), dz.middleCols(first, count), precision);

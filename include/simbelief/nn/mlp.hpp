@@ -95,7 +95,9 @@ class BasicMLP {
   }
 
   /// dL/dx; accumulates dL/dtheta. Follows a forward on the same batch.
-  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { return run_backward(dy, true, true, compute); }
+  const Matrix<S>& backward(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
+    return run_backward(dy, true, true, compute);
+  }
   /// dL/dx only; parameter gradients untouched.
   const Matrix<S>& backward_input(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
     return run_backward(dy, false, true, compute);
@@ -113,7 +115,9 @@ class BasicMLP {
     return input_rows_;
   }
   /// Parameter gradients only (skips the first layer's input gradient).
-  void backward_parameters(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) { run_backward(dy, true, false, compute); }
+  void backward_parameters(ConstMatrixRef<S> dy, const Compute& compute = Compute{}) {
+    run_backward(dy, true, false, compute);
+  }
 
   void zero_grad() { grads_.setZero(); }
   Index input_dim() const { return dims_.front(); }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief Every suite's presets, and the VariBAD baseline's (varibad.hpp): MetaTrainer configs to start from (docs/algorithm.md §7; the `fast`
+/// @brief Every suite's presets, and the VariBAD baseline's (varibad.hpp): MetaTrainer configs to
+/// start from (docs/algorithm.md §7; the `fast`
 /// presets' differences from `reference` are in docs/results.md; docs/configuration.md, "Presets").
 ///
 /// All are MuJoCo- and Bullet-free: the Point-Robot presets return MetaTrainer<PointRobotTasks>::Config,

@@ -51,7 +51,8 @@ class TanhGaussianPolicy {
   }
 
   /// Accumulates parameter gradients from dL/da and dL/dlog_pi of the last `sample`; returns dL/dobs.
-  const Matrix<S>& backward(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob, const Compute& compute = Compute{}) {
+  const Matrix<S>& backward(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob,
+                            const Compute& compute = Compute{}) {
     squash_.backward(d_action, d_log_prob, d_mean_, d_log_std_);
     d_out_.resize(2 * act_dim_, d_mean_.cols());
     d_out_.topRows(act_dim_) = d_mean_;
@@ -61,7 +62,8 @@ class TanhGaussianPolicy {
 
   /// As backward, but computes no dL/dobs (saves the first layer's input product when the
   /// observation carries no gradient, as in plain SAC).
-  void backward_parameters(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob, const Compute& compute = Compute{}) {
+  void backward_parameters(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob,
+                           const Compute& compute = Compute{}) {
     squash_.backward(d_action, d_log_prob, d_mean_, d_log_std_);
     d_out_.resize(2 * act_dim_, d_mean_.cols());
     d_out_.topRows(act_dim_) = d_mean_;

@@ -52,15 +52,17 @@ class TwinCritic {
   /// Accumulates both critics' parameter gradients from dL/dQ (2 x B).
   void backward(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
-    both(dq.cols(), compute,
-         [&](Net& net, int i, const Compute& c) { detail::backward_parameters_or_backward(net, i == 0 ? dq1_ : dq2_, c); });
+    both(dq.cols(), compute, [&](Net& net, int i, const Compute& c) {
+      detail::backward_parameters_or_backward(net, i == 0 ? dq1_ : dq2_, c);
+    });
   }
 
   /// Accumulates parameter gradients like backward() and returns dL/d[obs; act] ((obs+act) x B).
   const Matrix<S>& backward_with_input(ConstMatrixRef<S> dq, const Compute& compute = Compute{}) {
     split_rows(dq);
     const Matrix<S>* dx[2];
-    both(dq.cols(), compute, [&](Net& net, int i, const Compute& c) { dx[i] = &net.backward(i == 0 ? dq1_ : dq2_, c); });
+    both(dq.cols(), compute,
+         [&](Net& net, int i, const Compute& c) { dx[i] = &net.backward(i == 0 ? dq1_ : dq2_, c); });
     d_input_ = *dx[0];
     d_input_ += *dx[1];
     return d_input_;

@@ -175,7 +175,8 @@ void MetaTrainer<Tasks, Learner, Agent>::rl_update(Rng& rng, Stats& stats, bool 
       agent_.begin_actor_update(agent_batch.obs, rng, compute);
       Batch<S>& next = agent_batches_[1 - current_batch_];
       auto next_batch = [&] { draw_batch(rng, next, compute.without_lane()); };
-      detail::run_beside(compute, next_batch, [&] { agent_.finish_actor_update(agent_batch.obs, sac, false, compute); });
+      detail::run_beside(compute, next_batch,
+                         [&] { agent_.finish_actor_update(agent_batch.obs, sac, false, compute); });
       current_batch_ = 1 - current_batch_;
       batch_drawn_ = true;
       actor_done = true;
