@@ -5,6 +5,7 @@
 // updates; the VAE updates run beside the RL updates with threads = 2).
 #include <simbelief/simbelief.hpp>
 #include <simbelief/presets/point_robot.hpp>
+#include <simbelief/presets/hyperx.hpp>
 #include <simbelief/presets/varibad.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
@@ -137,25 +138,36 @@ static void iteration_args(benchmark::internal::Benchmark* b) {
 }
 BENCHMARK(BM_ReferenceIteration)->Apply(iteration_args)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
-// One iteration of the point robot's `fast` preset for SimBelief (algorithm 0) and for the VariBAD
-// baseline on the same preset (algorithm 1, presets/varibad.hpp: the matched form), side by side
-// in one run: seconds per iteration of each at equal sizes, schedule and env steps. Timed just
-// after the initial pool, 2 threads.
-static void BM_FastIteration(benchmark::State& state) {
-  sb::Rng rng(4);
-  Trainer::Config c = sb::presets::point_robot::fast();
-  if (state.range(0) == 1) c = sb::presets::varibad(c);
-  c.iterations = 1000000;
-  c.threads = 2;
-  Trainer trainer = make_trainer(c, rng);
+// One iteration of the point robot's `fast` preset for SimBelief (algorithm 0) and for the baselines
+// on the same preset (the matched forms): VariBAD (1, presets/varibad.hpp) and HyperX (2,
+// presets/hyperx.hpp), side by side in one run: seconds per iteration of each at equal sizes,
+// schedule and env steps. Timed just after the initial pool, 2 threads.
+template <class T>
+void time_iterations(benchmark::State& state, T& trainer, sb::Rng& rng, const char* label) {
   trainer.step(rng);  // the first iteration also fills the initial pool
   for (auto _ : state) trainer.step(rng);
   const auto& s = trainer.last_stats();
-  state.SetLabel(state.range(0) == 1 ? "varibad (matched)" : "simbelief");
+  state.SetLabel(label);
   state.counters["collection_s"] = s.collection_seconds;
   state.counters["rl_updates_s"] = s.rl_seconds;
   state.counters["vae_updates_s"] = s.vae_seconds;
 }
-BENCHMARK(BM_FastIteration)->Arg(0)->Arg(1)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+static void BM_FastIteration(benchmark::State& state) {
+  sb::Rng rng(4);
+  Trainer::Config c = sb::presets::point_robot::fast();
+  c.iterations = 1000000;
+  c.threads = 2;
+  if (state.range(0) == 2) {
+    sb::PointRobotTasks tasks({.num_tasks = 100, .num_train = 80, .num_eval = 20}, rng);
+    sb::HyperXTrainer<sb::PointRobotTasks> trainer(
+        tasks, sb::presets::hyperx<sb::PointRobotTasks>(c, sb::presets::point_robot::hyperx_bonus()), rng);
+    time_iterations(state, trainer, rng, "hyperx (matched)");
+    return;
+  }
+  if (state.range(0) == 1) c = sb::presets::varibad(c);
+  Trainer trainer = make_trainer(c, rng);
+  time_iterations(state, trainer, rng, state.range(0) == 1 ? "varibad (matched)" : "simbelief");
+}
+BENCHMARK(BM_FastIteration)->Arg(0)->Arg(1)->Arg(2)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
 
 BENCHMARK_MAIN();

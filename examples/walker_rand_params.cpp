@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   ex.default_out = "results/walker_rand_params";
   ex.presets = {{"fast", sb::presets::walker_rand_params::fast<Trainer::Config>},  // presets/walker_rand_params.hpp
                 {"reference", sb::presets::walker_rand_params::reference<Trainer::Config>}};
+  ex.hyperx_bonus = sb::presets::walker_rand_params::hyperx_bonus;  // presets/hyperx.hpp
   ex.default_eval_every = [](const std::string&) { return 5L; };
   ex.make_tasks = [](const WalkerEnv& env, sb::Rng& rng) { return Tasks(env.tasks, rng); };
   ex.make_ood = [](const WalkerEnv&, const Tasks&) { return OodSets{}; };

@@ -28,8 +28,11 @@ add_executable(simbelief_tests
   belief/test_bisimulation.cpp
   belief/test_gaussian_mixture_belief.cpp
   belief/test_bisim_belief_learner.cpp
+  belief/test_hyperx_learner.cpp
+  belief/test_permutation_invariant_encoder.cpp
   model/test_latent_dynamics.cpp
   training/test_meta_trainer.cpp
+  training/test_pearl_trainer.cpp
   optim/test_adam.cpp
   optim/test_block_adam.cpp
   distributions/test_distributions.cpp
@@ -109,6 +112,10 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   # refused values, resume after kill -9.
   add_test(NAME varibad COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/varibad.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(varibad PROPERTIES TIMEOUT 600)
+  add_test(NAME hyperx COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/hyperx.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(hyperx PROPERTIES TIMEOUT 600)
+  add_test(NAME pearl COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/pearl.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(pearl PROPERTIES TIMEOUT 600)
   # tools/: every plot rendered from a tiny training with dumps, and a tiny multi-seed sweep.
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)

@@ -12,6 +12,12 @@
   tools/plots.py correlation DUMP [--out PREFIX] [--split eval]
       cosine-similarity matrices across tasks of b_r, b_l and the mixture (paper Fig. 9): per task the
       belief means averaged over the last episode, centred over tasks, tasks sorted by goal angle.
+  tools/plots.py ood RUN_DIR... [--out PREFIX]
+      out-of-distribution bars (paper Fig. 4): the final success in distribution (eval) and on every OOD
+      set, mean and standard deviation over seeds (summary.json), one colour per run group.
+  tools/plots.py tsne-algorithms DUMP... [--out PREFIX] [--split eval] [--max-points 1000]
+      one t-SNE panel per dump of the belief each method's policy is conditioned on (paper Fig. H1):
+      the mixture for SimBelief (b_r alone for VariBAD and HyperX), the posterior mean of z for PEARL.
   tools/plots.py all RUN_DIR... --out DIR [--max-points 1000]
       all of the above; the belief plots from the last dump of the first run.
 
@@ -21,6 +27,7 @@ eval-only beliefs.csv), a folder written by --eval-only, or a CSV file.
 import argparse
 import csv
 import glob
+import json
 import math
 import os
 import re
@@ -279,6 +286,90 @@ def plot_correlation(dump_path, prefix, split="eval"):
     return save(fig, prefix)
 
 
+def read_summary(run_dir):
+    with open(os.path.join(run_dir, "summary.json")) as f:
+        return json.load(f)
+
+
+def plot_ood(run_dirs, prefix):
+    groups = group_runs(run_dirs)
+    summaries = {k: [read_summary(d) for d in dirs if os.path.isfile(os.path.join(d, "summary.json"))]
+                 for k, dirs in groups.items()}
+    summaries = {k: v for k, v in summaries.items() if v}
+    if not summaries:
+        raise SystemExit("plots.py ood: no summary.json in %s" % run_dirs)
+    sets = sorted({k for ss in summaries.values() for s in ss for k in s.get("ood", {})}, key=float)
+    labels = ["eval (in distribution)"] + ["OOD %s" % k for k in sets]
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(labels) * max(1, len(summaries)) / 2, 3.4))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    width = 0.8 / len(summaries)
+    for i, (key, ss) in enumerate(sorted(summaries.items())):
+        values = [[s["eval_success"] for s in ss]] + [[s["ood"][k]["success"] for s in ss if k in s.get("ood", {})]
+                                                       for k in sets]
+        means = [np.mean(v) if v else np.nan for v in values]
+        stds = [np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values]
+        x = np.arange(len(labels)) + (i - (len(summaries) - 1) / 2) * width
+        ax.bar(x, means, width, yerr=stds, capsize=2, color=colors[i % len(colors)], label="%s (n=%d)" % (key, len(ss)))
+    ax.set_xticks(np.arange(len(labels)))
+    ax.set_xticklabels(labels, fontsize=8)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("final success")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("final evaluation; bars: mean over seeds, whiskers: ±1 std", fontsize=9)
+    return save(fig, prefix)
+
+
+def policy_belief(d):
+    """The belief means the policy is conditioned on, and their name."""
+    for name, title in (("mu_mix", "mixture of b_r and b_l"), ("mu_z", "posterior mean of z")):
+        x = d.vec(name)
+        if x is not None:
+            return x, title
+    raise SystemExit("plots.py: %s has no belief columns" % d.path)
+
+
+def dump_label(d):
+    run = os.path.dirname(os.path.dirname(os.path.abspath(d.path)))
+    try:
+        s = read_summary(run)
+        return "%s (%s)" % (s.get("algorithm", "simbelief"), s.get("variant", "sac"))
+    except OSError:
+        return os.path.basename(run)
+
+
+def plot_tsne_algorithms(dump_paths, prefix, split="eval", perplexity=30.0, max_points=1000, seed=0):
+    from sklearn.manifold import TSNE
+
+    fig, axes = plt.subplots(1, len(dump_paths), figsize=(4.2 * len(dump_paths), 3.8), squeeze=False)
+    sc = None
+    for ax, path in zip(axes[0], dump_paths):
+        d = Dump(path)
+        mask = d.select(split)
+        idx = np.flatnonzero(mask)
+        if len(idx) == 0:
+            raise SystemExit("plots.py tsne-algorithms: no rows of split '%s' in %s" % (split, d.path))
+        if len(idx) > max_points:
+            idx = idx[np.linspace(0, len(idx) - 1, max_points).astype(int)]
+        angles = {t: goal_angle(d, mask, t) for t in d.tasks(mask)}
+        color = np.array([angles[int(t)] for t in d.numeric["task_id"][idx]])
+        x, title = policy_belief(d)
+        x = x[idx]
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title("%s\n%s" % (dump_label(d), title), fontsize=8)
+        if np.allclose(x, x[0]):
+            ax.text(0.5, 0.5, "constant", ha="center", transform=ax.transAxes)
+            continue
+        p = min(perplexity, max(2.0, (len(x) - 1) / 3.0))
+        emb = TSNE(n_components=2, perplexity=p, init="pca", random_state=seed).fit_transform(x)
+        sc = ax.scatter(emb[:, 0], emb[:, 1], c=color, cmap="viridis", s=4)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label="goal angle (rad)")
+    fig.suptitle("t-SNE of the policy's task belief, %s tasks, every step" % split, fontsize=9)
+    return save(fig, prefix)
+
+
 def main(argv):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -297,6 +388,15 @@ def main(argv):
         if name == "tsne":
             s.add_argument("--perplexity", type=float, default=30.0)
             s.add_argument("--max-points", type=int, default=1000, help="rows embedded (evenly spaced)")
+    o = sub.add_parser("ood")
+    o.add_argument("runs", nargs="+")
+    o.add_argument("--out", default="ood")
+    t = sub.add_parser("tsne-algorithms")
+    t.add_argument("dumps", nargs="+")
+    t.add_argument("--out", default="tsne_algorithms")
+    t.add_argument("--split", default="eval")
+    t.add_argument("--perplexity", type=float, default=30.0)
+    t.add_argument("--max-points", type=int, default=1000)
     a = sub.add_parser("all")
     a.add_argument("runs", nargs="+")
     a.add_argument("--out", required=True)
@@ -310,6 +410,10 @@ def main(argv):
         plot_tsne(args.dump, args.out, args.split, args.perplexity, args.max_points)
     elif args.cmd == "correlation":
         plot_correlation(args.dump, args.out, args.split)
+    elif args.cmd == "ood":
+        plot_ood(args.runs, args.out)
+    elif args.cmd == "tsne-algorithms":
+        plot_tsne_algorithms(args.dumps, args.out, args.split, args.perplexity, args.max_points)
     else:
         plot_curves(args.runs, os.path.join(args.out, "curves"))
         plot_trajectories(args.runs[0], os.path.join(args.out, "trajectories"))

@@ -9,6 +9,8 @@
 #include "cli.hpp"
 #include "config_json.hpp"
 
+#include <simbelief/presets/hyperx.hpp>
+#include <simbelief/presets/pearl.hpp>
 #include <simbelief/simbelief.hpp>
 #include <simbelief/training/meta_run.hpp>
 #include <simbelief/training/meta_trainer.hpp>
@@ -58,7 +60,7 @@ void describe(V& v, C& c) {
 
 /// The methods an example trains (docs/baselines.md): SimBelief and the baselines built so far.
 inline const std::vector<std::string>& algorithms() {
-  static const std::vector<std::string> known{"simbelief", "varibad"};
+  static const std::vector<std::string> known{"simbelief", "varibad", "hyperx", "pearl"};
   return known;
 }
 
@@ -67,12 +69,17 @@ inline const std::vector<std::string>& algorithms() {
 /// baseline's own values (native).
 inline std::string algorithm_variant(const std::string& algorithm, const std::string& preset) {
   if (algorithm == "simbelief") return "sac";
-  return preset == "native" ? "sac-native" : "sac-matched";
+  // PEARL runs on the library's SAC (twin target critics), not its own SAC-v1 with a V network.
+  const std::string form = algorithm == "pearl" ? "shared-sac" : "sac";
+  return form + (preset == "native" ? "-native" : "-matched");
 }
 
 /// The name printed at the start of a run.
 inline std::string algorithm_title(const std::string& algorithm) {
-  return algorithm == "varibad" ? "VariBAD (off-policy)" : "SimBelief";
+  if (algorithm == "varibad") return "VariBAD (off-policy)";
+  if (algorithm == "hyperx") return "HyperX (off-policy)";
+  if (algorithm == "pearl") return "PEARL";
+  return "SimBelief";
 }
 
 inline const std::vector<std::string>& ablations() {
@@ -81,9 +88,14 @@ inline const std::vector<std::string>& ablations() {
   return known;
 }
 
-/// Applies an --ablation to a learner config (idempotent: it sets fields to fixed values).
+/// Applies an --ablation to a learner config (idempotent: it sets fields to fixed values); a
+/// HyperX learner's ablations apply to its belief learner.
 template <class LearnerConfig>
-void apply_ablation(const std::string& ablation, LearnerConfig& c) {
+void apply_ablation(const std::string& ablation, LearnerConfig& learner) {
+  auto& c = [&learner]() -> auto& {
+    if constexpr (requires { learner.base.latent_belief; }) return learner.base;
+    else return learner;
+  }();
   if (ablation == "latent-off") c.latent_belief = false;
   else if (ablation == "inverse-off") c.inverse_dynamics = false;
   else if (ablation == "no-offset") c.belief.offset = sb::OffsetMode::none;
@@ -97,8 +109,10 @@ template <class TasksT, class EnvT>
 struct Example {
   using Tasks = TasksT;
   using Env = EnvT;
-  using Trainer = sb::MetaTrainer<Tasks>;
+  using Trainer = sb::MetaTrainer<Tasks>;  ///< SimBelief's and VariBAD's (the default composition)
   using TrainerConfig = typename Trainer::Config;
+  using HyperXTrainer = sb::HyperXTrainer<Tasks>;
+  using PearlTrainer = sb::PearlTrainer<Tasks>;
   using OodSets = std::vector<std::pair<std::string, Tasks>>;
 
   std::string program;      ///< e.g. "point_robot_sparse" (messages, usage)
@@ -108,6 +122,10 @@ struct Example {
   /// A baseline's own values for this suite ("--preset native"), by algorithm (e.g. "varibad");
   /// the other presets give a baseline SimBelief's values with the baseline's learner (matched).
   std::vector<std::pair<std::string, std::function<TrainerConfig()>>> native_presets;
+  /// HyperX's bonus settings on this suite; empty: HyperXBonusConfig's defaults (its point-robot values).
+  std::function<sb::HyperXBonusConfig()> hyperx_bonus;
+  /// PEARL's own values for this suite ("--algorithm pearl --preset native"); empty: none yet.
+  std::function<typename PearlTrainer::Config()> pearl_native;
   std::function<long(const std::string& preset)> default_eval_every;
   Env env{};                ///< the default environment part
   /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
@@ -135,15 +153,15 @@ inline fs::path resolve_checkpoint(const std::string& path) {
 }
 
 /// The effective configuration of a run: what config.json holds.
-template <class Ex>
+template <class Ex, class TrainerT>
 struct Effective {
   RunConfig run;
   typename Ex::Env env;
-  typename Ex::TrainerConfig trainer;
+  typename TrainerT::Config trainer;
 };
 
-template <class Ex>
-Json config_document(const Ex& ex, const Effective<Ex>& e) {
+template <class Ex, class TrainerT>
+Json config_document(const Ex& ex, const Effective<Ex, TrainerT>& e) {
   Json j = Json::object();
   j["format"] = "simbelief-config/1";
   j["environment"] = ex.environment;
@@ -153,30 +171,49 @@ Json config_document(const Ex& ex, const Effective<Ex>& e) {
   return j;
 }
 
-/// The trainer config of `algorithm` under preset `name`: SimBelief's preset, turned into the
-/// baseline's learner for a baseline (matched), or the baseline's own values for "native".
+/// The default composition's config of `algorithm` under preset `name`: SimBelief's preset, turned
+/// into VariBAD's learner for VariBAD and HyperX (matched), or VariBAD's own values for "native".
 template <class Ex>
-typename Ex::TrainerConfig preset_config(const Ex& ex, const std::string& name, const std::string& algorithm) {
+typename Ex::TrainerConfig default_composition_config(const Ex& ex, const std::string& name,
+                                                      const std::string& algorithm) {
   if (!listed(algorithm, algorithms()))
     throw ConfigFileError("run.algorithm: unknown algorithm \"" + algorithm + "\" (" + joined(algorithms(), "|") + ")");
   if (name == "native") {
     if (algorithm == "simbelief")
-      throw ConfigFileError("run.preset: \"native\" is a baseline's own values (with run.algorithm varibad); "
+      throw ConfigFileError("run.preset: \"native\" is a baseline's own values (with a baseline's run.algorithm); "
                             "SimBelief's presets are its own");
+    const std::string base = algorithm == "hyperx" ? "varibad" : algorithm;  // HyperX: VariBAD's values + bonuses
     for (const auto& [a, make] : ex.native_presets)
-      if (a == algorithm) return make();
+      if (a == base) return make();
     throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for " + algorithm + " yet");
   }
   for (const auto& [n, make] : ex.presets)
-    if (n == name) return algorithm == "varibad" ? sb::presets::varibad(make()) : make();
+    if (n == name) return algorithm == "varibad" || algorithm == "hyperx" ? sb::presets::varibad(make()) : make();
   throw ConfigFileError("run.preset: unknown preset \"" + name + "\"");
+}
+
+/// The trainer config of `algorithm` under preset `name` for the trainer type that runs it.
+template <class TrainerT, class Ex>
+typename TrainerT::Config preset_config(const Ex& ex, const std::string& name, const std::string& algorithm) {
+  if constexpr (std::same_as<TrainerT, typename Ex::PearlTrainer>) {
+    if (name == "native") {
+      if (!ex.pearl_native) throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for pearl yet");
+      return ex.pearl_native();
+    }
+    return sb::presets::pearl<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
+  } else if constexpr (std::same_as<TrainerT, typename Ex::HyperXTrainer>) {
+    return sb::presets::hyperx<typename Ex::Tasks>(default_composition_config(ex, name, algorithm),
+                                                  ex.hyperx_bonus ? ex.hyperx_bonus() : sb::HyperXBonusConfig{});
+  } else {
+    return default_composition_config(ex, name, algorithm);
+  }
 }
 
 /// Preset (flag, else the document's, else the example's first), then the document's values, then
 /// the flags. `what` names the document in messages.
-template <class Ex>
-Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, const std::string& what) {
-  Effective<Ex> e;
+template <class TrainerT, class Ex>
+Effective<Ex, TrainerT> effective_config(const Ex& ex, const Cli& cli, const Json* doc, const std::string& what) {
+  Effective<Ex, TrainerT> e;
   e.env = ex.env;
   e.run.preset = ex.presets.front().first;
   try {
@@ -192,14 +229,14 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
       top("run", e.run);
       if (cli.preset) e.run.preset = *cli.preset;
       if (cli.algorithm) e.run.algorithm = *cli.algorithm;
-      e.trainer = preset_config(ex, e.run.preset, e.run.algorithm);
+      e.trainer = preset_config<TrainerT>(ex, e.run.preset, e.run.algorithm);
       top("tasks", e.env);
       top("trainer", e.trainer);
       top.finish();
     } else {
       if (cli.preset) e.run.preset = *cli.preset;
       if (cli.algorithm) e.run.algorithm = *cli.algorithm;
-      e.trainer = preset_config(ex, e.run.preset, e.run.algorithm);
+      e.trainer = preset_config<TrainerT>(ex, e.run.preset, e.run.algorithm);
     }
     if (!listed(e.run.ablation, ablations())) throw ConfigFileError("run.ablation: unknown ablation \"" + e.run.ablation + "\"");
   } catch (const ConfigFileError& err) {
@@ -214,7 +251,10 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
   if (cli.dump_beliefs) e.run.dump_beliefs = true;
   if (cli.iterations) e.trainer.iterations = *cli.iterations;
   if (cli.rl_updates) e.trainer.rl_updates_per_iteration = *cli.rl_updates;
-  if (cli.vae_updates) e.trainer.vae_updates_per_iteration = *cli.vae_updates;
+  if (cli.vae_updates) {
+    if constexpr (requires { e.trainer.vae_updates_per_iteration; }) e.trainer.vae_updates_per_iteration = *cli.vae_updates;
+    else die(ex.program, "--vae-updates: " + algorithm_title(e.run.algorithm) + " has no VAE");
+  }
   if (cli.threads) e.trainer.threads = *cli.threads;
   else if (!doc) e.trainer.threads = 2;
   if (cli.products)
@@ -230,7 +270,13 @@ Effective<Ex> effective_config(const Ex& ex, const Cli& cli, const Json* doc, co
   if (e.run.eval_every < 1) die(ex.program, "invalid config " + what + ": run.eval_every must be >= 1, got " + std::to_string(e.run.eval_every));
   if (e.run.checkpoint_every < 0)
     die(ex.program, "invalid config " + what + ": run.checkpoint_every must be >= 0, got " + std::to_string(e.run.checkpoint_every));
-  apply_ablation(e.run.ablation, e.trainer.learner);
+  if constexpr (requires { e.trainer.learner; }) {
+    apply_ablation(e.run.ablation, e.trainer.learner);
+  } else {
+    if (e.run.ablation != "none")
+      die(ex.program, "invalid config " + what + ": run.ablation: \"" + e.run.ablation + "\" is an ablation of SimBelief's "
+                      "belief learner; " + algorithm_title(e.run.algorithm) + " has none");
+  }
   return e;
 }
 
@@ -263,11 +309,44 @@ inline void require_same_run(const std::string& program, const fs::path& ckpt, J
                      config_json.string() + " (a checkpoint copied from another run?)");
 }
 
-/// The whole program of an example.
+template <class TrainerT, class Ex>
+int run_program(const Ex& ex, const Cli& cli);
+
+/// The whole program of an example: the flags, then the run with the trainer of the algorithm
+/// (--algorithm, else the document's run.algorithm, else SimBelief).
 template <class Ex>
 int main(int argc, char** argv, const Ex& ex) {
-  const std::string& program = ex.program;
   const Cli cli = parse_cli(argc, argv, ex);
+  std::string algorithm = "simbelief";
+  if (cli.algorithm) {
+    algorithm = *cli.algorithm;
+  } else if (!cli.resume.empty() || !cli.eval_only.empty() || !cli.config_file.empty()) {
+    // The document decides; run_program reads and checks it again.
+    try {
+      Json doc;
+      if (!cli.config_file.empty() && cli.resume.empty() && cli.eval_only.empty()) {
+        doc = read_json_file(ex.program, cli.config_file);
+      } else {
+        const fs::path ckpt = !cli.resume.empty() ? run_checkpoint_path(cli.resume) : resolve_checkpoint(cli.eval_only);
+        sb::CheckpointReader reader(ckpt);
+        if (reader.contains("config")) doc = Json::parse(reader.text("config"));
+      }
+      if (doc.is_object() && doc.contains("run") && doc["run"].is_object() && doc["run"].contains("algorithm") &&
+          doc["run"]["algorithm"].is_string())
+        algorithm = doc["run"]["algorithm"].template get<std::string>();
+    } catch (const std::exception&) {
+      // run_program reports an unreadable document with its own message.
+    }
+  }
+  if (algorithm == "hyperx") return run_program<typename Ex::HyperXTrainer>(ex, cli);
+  if (algorithm == "pearl") return run_program<typename Ex::PearlTrainer>(ex, cli);
+  return run_program<typename Ex::Trainer>(ex, cli);
+}
+
+/// The program for one trainer type.
+template <class TrainerT, class Ex>
+int run_program(const Ex& ex, const Cli& cli) {
+  const std::string& program = ex.program;
   // Where the config comes from: a checkpoint (resume, eval-only), a file, or the preset alone.
   std::optional<Json> doc;
   std::string what = "(preset)";
@@ -295,7 +374,7 @@ int main(int argc, char** argv, const Ex& ex) {
     doc = read_json_file(program, cli.config_file);
     what = "file " + cli.config_file;
   }
-  Effective<Ex> e = effective_config(ex, cli, doc ? &*doc : nullptr, what);
+  Effective<Ex, TrainerT> e = effective_config<TrainerT>(ex, cli, doc ? &*doc : nullptr, what);
   const std::string config_text = config_document(ex, e).dump(2) + "\n";
   std::string out = resume ? cli.resume : cli.out;
   if (eval_only && out.empty()) {
@@ -327,7 +406,7 @@ int main(int argc, char** argv, const Ex& ex) {
                                      .variant = algorithm_variant(e.run.algorithm, e.run.preset),
                                      .preset = e.run.preset,
                                      .ablation = e.run.ablation};
-  std::optional<sb::MetaRun<typename Ex::Trainer>> run;
+  std::optional<sb::MetaRun<TrainerT>> run;
   try {
     run.emplace(std::move(*tasks), e.trainer, run_config, config_text);
     for (auto& [name, set] : ood) run->add_ood_tasks(name, std::move(set));

@@ -16,6 +16,7 @@
 #include <simbelief/core/random.hpp>
 #include <simbelief/core/serialization.hpp>
 #include <simbelief/core/step_result.hpp>
+#include <simbelief/core/training_progress.hpp>
 #include <simbelief/core/types.hpp>
 
 #include <simbelief/io/file.hpp>
@@ -37,6 +38,7 @@
 
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/distributions/gaussian_mixture.hpp>
+#include <simbelief/distributions/product_of_gaussians.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
 
 #include <simbelief/rl/replay_buffer.hpp>
@@ -50,6 +52,8 @@
 #include <simbelief/belief/bisimulation.hpp>
 #include <simbelief/belief/context_encoder.hpp>
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
+#include <simbelief/belief/hyperx_learner.hpp>
+#include <simbelief/belief/permutation_invariant_encoder.hpp>
 #include <simbelief/belief/reward_decoder.hpp>
 #include <simbelief/belief/vae.hpp>
 
@@ -64,6 +68,7 @@
 #include <simbelief/training/meta_run.hpp>
 #include <simbelief/training/meta_run_export.hpp>
 #include <simbelief/training/meta_trainer.hpp>
+#include <simbelief/training/pearl_trainer.hpp>
 #include <simbelief/training/run_outputs.hpp>
 
 #include <simbelief/export/policy_export.hpp>

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Plots from saved runs: a tiny training of two seeds with belief dumps, then every plot of
-# tools/plots.py (learning curves over seeds, trajectories, t-SNE, cosine matrices) as PNG and SVG;
+# Plots from saved runs: a tiny training of two seeds with belief dumps (and one of PEARL), then every
+# plot of tools/plots.py (learning curves over seeds, trajectories, t-SNE, cosine matrices, OOD bars,
+# the t-SNE of each algorithm's belief) as PNG and SVG;
 # asserts that each image exists, is a real image of a sensible size and is not trivially small.
 # Usage: plots.sh EXAMPLE_BINARY   (needs python3 with matplotlib and scikit-learn)
 set -euo pipefail
@@ -18,14 +19,19 @@ for seed in 1 2; do
       --dump-beliefs --ood-radius 1.2 --out "$dir/tiny_s$seed" > "$dir/tiny_s$seed.log"
 done
 [ "$(ls "$dir/tiny_s1/dumps" | wc -l)" -eq 3 ] || { echo "FAIL: expected one dump per evaluation"; exit 1; }
+"$bin" --algorithm pearl --seed 1 --iterations 2 --eval-every 2 --rl-updates 5 --threads 1 --dump-beliefs \
+    --ood-radius 1.2 --out "$dir/pearl_s1" > "$dir/pearl_s1.log"
+head -1 "$dir/pearl_s1/dumps/beliefs_iter000002.csv" | grep -q ",mu_z_0," || { echo "FAIL: PEARL dump without mu_z columns"; exit 1; }
 "$py" "$root/tools/plots.py" all "$dir/tiny_s1" "$dir/tiny_s2" --out "$dir/img" --max-points 300
+"$py" "$root/tools/plots.py" ood "$dir/tiny_s1" "$dir/tiny_s2" "$dir/pearl_s1" --out "$dir/img/ood"
+"$py" "$root/tools/plots.py" tsne-algorithms "$dir/tiny_s1" "$dir/pearl_s1" --max-points 300 --out "$dir/img/tsne_algorithms"
 # The OOD split and an explicit dump file work too.
 "$py" "$root/tools/plots.py" correlation "$dir/tiny_s1/dumps/beliefs_iter000002.csv" --split ood-1.2 --out "$dir/img/ood_correlation"
 "$py" - "$dir/img" <<'PYEOF'
 import os, struct, sys
 d = sys.argv[1]
 bad = 0
-for name in ("curves", "trajectories", "tsne", "correlation", "ood_correlation"):
+for name in ("curves", "trajectories", "tsne", "correlation", "ood_correlation", "ood", "tsne_algorithms"):
     png, svg = os.path.join(d, name + ".png"), os.path.join(d, name + ".svg")
     ok = os.path.isfile(png) and os.path.isfile(svg)
     if ok:

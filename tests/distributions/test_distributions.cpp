@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
-// distributions/: hand-checked values (docs/algorithm.md §9 items 1, 2, 3, 4, 7, 8) and gradient checks.
+// distributions/: hand-checked values (docs/algorithm.md §9 items 1, 2, 3, 4, 7, 8; the product of
+// Gaussians of docs/baselines.md, "PEARL") and gradient checks.
 #include <doctest/doctest.h>
 #include <simbelief/distributions/diagonal_gaussian.hpp>
 #include <simbelief/distributions/gaussian_mixture.hpp>
+#include <simbelief/distributions/product_of_gaussians.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
 
 #include <cmath>
@@ -234,4 +236,56 @@ TEST_CASE("diagonal Gaussian: sampling moments, log-prob and entropy closed form
   CHECK(lp(0) == doctest::Approx(-1.418939).epsilon(1e-6));
   sb::entropy_diagonal_gaussian<double>(m1(0.0), h);
   CHECK(h(0) == doctest::Approx(1.418939).epsilon(1e-6));
+}
+
+TEST_CASE("product of Gaussians: PEARL's posterior, hand values, the variance clamp, gradients (double)") {
+  MatrixXd mean, var;
+  MatrixXd mu(1, 2), v(1, 2);
+  mu << 1, 3;
+  v << 1, 1;
+  sb::product_of_gaussians<double>(mu, v, 1, mean, var);
+  CHECK(mean(0, 0) == doctest::Approx(2.0));
+  CHECK(var(0, 0) == doctest::Approx(0.5));
+  mu << 0, 4;
+  v << 1, 3;
+  sb::product_of_gaussians<double>(mu, v, 1, mean, var);
+  CHECK(var(0, 0) == doctest::Approx(0.75));
+  CHECK(mean(0, 0) == doctest::Approx(1.0));
+  mu << 1, 3;
+  v << 0, 1;  // the first factor's variance is clamped to 1e-7
+  sb::product_of_gaussians<double>(mu, v, 1, mean, var);
+  CHECK(var(0, 0) == doctest::Approx(9.99999900e-8).epsilon(1e-9));
+  CHECK(mean(0, 0) == doctest::Approx(1.0000002).epsilon(1e-9));
+  // Two groups side by side are two independent products; one factor is its own product.
+  MatrixXd mu2(1, 4), v2(1, 4);
+  mu2 << 1, 3, 0, 4;
+  v2 << 1, 1, 1, 3;
+  sb::product_of_gaussians<double>(mu2, v2, 2, mean, var);
+  CHECK(mean(0, 0) == doctest::Approx(2.0));
+  CHECK(mean(0, 1) == doctest::Approx(1.0));
+  sb::product_of_gaussians<double>(mu2, v2, 4, mean, var);
+  CHECK(mean == mu2);
+  CHECK(var == v2);
+
+  // Gradients of L = sum a . mean + sum b . var with respect to every factor's mean and variance.
+  sb::Rng rng(3);
+  MatrixXd fm(3, 8), fv(3, 8), a(3, 2), b(3, 2);
+  for (sb::Index i = 0; i < fm.size(); ++i) fm.data()[i] = sb::uniform(rng, -1, 1);
+  for (sb::Index i = 0; i < fv.size(); ++i) fv.data()[i] = sb::uniform(rng, 0.2, 2);
+  for (sb::Index i = 0; i < a.size(); ++i) a.data()[i] = sb::uniform(rng, -1, 1), b.data()[i] = sb::uniform(rng, -1, 1);
+  auto loss = [&] {
+    MatrixXd m, w;
+    sb::product_of_gaussians<double>(fm, fv, 2, m, w);
+    return (a.array() * m.array()).sum() + (b.array() * w.array()).sum();
+  };
+  sb::product_of_gaussians<double>(fm, fv, 2, mean, var);
+  MatrixXd d_means, d_vars;
+  sb::product_of_gaussians_backward<double>(fm, fv, mean, var, a, b, d_means, d_vars);
+  CHECK(check_gradient(loss, flat(fm), Eigen::Map<Eigen::VectorXd>(d_means.data(), d_means.size())).relative_error < 1e-6);
+  CHECK(check_gradient(loss, flat(fv), Eigen::Map<Eigen::VectorXd>(d_vars.data(), d_vars.size())).relative_error < 1e-6);
+  // A clamped factor's variance gets no gradient.
+  fv(1, 3) = 1e-9;
+  sb::product_of_gaussians<double>(fm, fv, 2, mean, var);
+  sb::product_of_gaussians_backward<double>(fm, fv, mean, var, a, b, d_means, d_vars);
+  CHECK(d_vars(1, 3) == 0.0);
 }

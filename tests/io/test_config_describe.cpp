@@ -123,6 +123,10 @@ TEST_CASE("every Config's describe() names each of its fields once") {
   check_description<sb::panda::PushConfig>("panda::PushConfig");
   check_description<sb::panda::PickAndPlaceConfig>("panda::PickAndPlaceConfig");
   check_description<sb::KinematicPandaReachTasks::Config>("KinematicPandaReachTasks::Config");
+  check_description<sb::RandomNetworkDistillation::Config>("RandomNetworkDistillation::Config");
+  check_description<sb::HyperXBonusConfig>("HyperXBonusConfig");
+  check_description<sb::PermutationInvariantEncoder<>::Config>("PermutationInvariantEncoder<>::Config");
+  check_description<sb::PearlTrainer<sb::PointRobotTasks>::Config>("PearlTrainer<PointRobotTasks>::Config");
 }
 
 TEST_CASE("the field counter counts vectors, strings, enums and nested aggregates as one field each") {

@@ -345,6 +345,13 @@ struct CriticStepArchetype {
 /// Sequences (the VAE side): `sequence_update(sequences, rng, compute)` on whole meta-episodes, returning
 /// `SequenceStats` (UpdateStatistics). It touches nothing that the RL-side calls read, so the
 /// trainer may run it on another thread beside the RL updates.
+/// Optional hooks, for learners that shape rewards or train extra nets (HyperXLearner); the trainer
+/// calls them where they exist and draws nothing extra where they do not:
+/// - `begin_iteration(progress, episodes, tasks, rng, compute)`: at the start of every iteration's
+///   updates, with the TrainingProgress, the sequence buffers and the iteration's update tasks;
+///   nothing runs beside it.
+/// - `observe_collected_meta_episode(rows, rewards, rng, compute)`: after every collected (not
+///   evaluated) meta-episode, with its stored rows after each step (stored_dim() x T) and rewards.
 /// Checkpoints: `serialize(archive)` with every trained parameter and optimizer moment.
 template <class L>
 concept BeliefLearner = HasScalarAndConfig<L> &&

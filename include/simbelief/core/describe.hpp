@@ -53,4 +53,20 @@ constexpr std::string_view enum_name(E e) {
 template <class T, class V>
 concept Described = requires(V& v, T& c) { describe(v, c); };
 
+/// Copies every field of `from` into the field of `to` with the same name and the same type, so
+/// that one composition's Config can start from another's (e.g. a baseline's trainer Config from
+/// SimBelief's preset); fields whose names or types differ are left as they are in `to`.
+template <class To, class From>
+void copy_matching_fields(To& to, const From& from) {
+  auto into = [&from](std::string_view name, auto& target) {
+    using Target = std::remove_cvref_t<decltype(target)>;
+    auto match = [&](std::string_view source_name, const auto& source) {
+      if constexpr (std::same_as<std::remove_cvref_t<decltype(source)>, Target>)
+        if (source_name == name) target = source;
+    };
+    describe(match, from);
+  };
+  describe(into, to);
+}
+
 }  // namespace simbelief

@@ -8,7 +8,9 @@
 /// the Panda, Cheetah and Walker presets are templates on the trainer's Config type.
 #pragma once
 #include <simbelief/presets/cheetah_vel_sparse.hpp>
+#include <simbelief/presets/hyperx.hpp>
 #include <simbelief/presets/panda.hpp>
+#include <simbelief/presets/pearl.hpp>
 #include <simbelief/presets/point_robot.hpp>
 #include <simbelief/presets/varibad.hpp>
 #include <simbelief/presets/walker_rand_params.hpp>

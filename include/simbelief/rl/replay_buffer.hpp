@@ -63,6 +63,11 @@ class BasicReplayBuffer {
     }
   }
 
+  /// Forgets every row (PEARL's encoder buffer before a task is collected again); the storage stays.
+  void clear() noexcept {
+    size_ = 0;
+    next_ = 0;
+  }
   Index size() const noexcept { return size_; }
   Index capacity() const noexcept { return capacity_; }
   Index allocated_rows() const noexcept { return allocated_; }

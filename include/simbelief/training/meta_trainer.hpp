@@ -9,6 +9,7 @@
 #include <simbelief/core/execution_context.hpp>
 #include <simbelief/core/math.hpp>
 #include <simbelief/core/error.hpp>
+#include <simbelief/core/training_progress.hpp>
 #include <simbelief/detail/lanes.hpp>
 #include <simbelief/env/bamdp_wrapper.hpp>
 #include <simbelief/nn/mlp.hpp>
@@ -157,6 +158,7 @@ class MetaTrainer {
   bool step(Rng& rng) {
     if (iteration_ >= config_.iterations) return true;
     const auto t0 = std::chrono::steady_clock::now();
+    const TrainingProgress at_start = progress();
     Stats stats;
     const Index train_count = Index(tasks_.train_tasks().size());
     if (iteration_ == 0)
@@ -168,6 +170,8 @@ class MetaTrainer {
     }
     const auto t1 = std::chrono::steady_clock::now();
     draw_update_tasks(rng);
+    if constexpr (learner_begins_iterations)
+      learner_.begin_iteration(at_start, vae_buffers_, update_tasks_, rng, context_->compute());
     agent_.set_learning_rate_scale(sac_learning_rate_scale(iteration_));
     // The VAE stream is split off first so results do not depend on the thread count.
     Rng vae_rng(rng());
@@ -286,6 +290,16 @@ class MetaTrainer {
 
   Index iteration() const noexcept { return iteration_; }
   Index env_steps() const noexcept { return env_steps_; }
+  /// Where the run stands between iterations: iterations and env steps so far, and the env steps of
+  /// the whole run (the initial pool and every iteration's collection).
+  TrainingProgress progress() const noexcept {
+    const Index T = env_.episode_length(), train_count = Index(tasks_.train_tasks().size());
+    return {.iteration = iteration_,
+            .iterations = config_.iterations,
+            .env_steps = env_steps_,
+            .total_env_steps = T * (train_count * config_.initial_rollouts +
+                                    config_.iterations * config_.tasks_per_iteration * config_.rollouts_per_task)};
+  }
   const Stats& last_stats() const noexcept { return last_; }
   const Tasks& tasks() const noexcept { return tasks_; }
   const Config& config() const noexcept { return config_; }
@@ -298,6 +312,15 @@ class MetaTrainer {
 
  private:
   enum class Mode { warmup, explore, evaluate };
+  // The learner's optional hooks (BeliefLearner): a call at the start of every iteration's updates,
+  // and one after every collected meta-episode with its stored rows and rewards.
+  static constexpr bool learner_begins_iterations =
+      requires(Learner& l, const MetaEpisodeBuffer<S>& e, const std::vector<Index>& t, Rng& r) {
+        l.begin_iteration(TrainingProgress{}, e, t, r, Compute{});
+      };
+  static constexpr bool learner_observes_collection = requires(Learner& l, const Matrix<S>& m, Rng& r) {
+    l.observe_collected_meta_episode(m, m, r, Compute{});
+  };
 
   /// This iteration's RL updates, with their means and maxima.
   void rl_updates(Rng& rng, Stats& stats, const Compute& compute) {
@@ -384,6 +407,7 @@ class MetaTrainer {
   ActingState acting_{};  // the belief of the meta-episode being run
   Matrix<S> aug_, next_aug_, x_, obs_f_, next_f_, action_f_, reward_f_;
   Matrix<S> episode_actions_, episode_next_obs_, episode_rewards_;
+  Matrix<S> episode_next_rows_;  // the stored rows after each step, for learner_observes_collection
 };
 
 static_assert(MetaTrainerAgent<SAC<TanhGaussianPolicy<MLP>, TwinCritic<MLP>>>);

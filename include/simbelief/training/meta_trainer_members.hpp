@@ -95,6 +95,7 @@ void MetaTrainer<Tasks, Learner, Agent>::run_meta_episode(Env& env, Rng& rng, Mo
     episode_actions_.resize(d_a, T);
     episode_next_obs_.resize(d_o, T);
     episode_rewards_.resize(1, T);
+    if constexpr (learner_observes_collection) episode_next_rows_.resize(learner_.stored_dim(), T);
   }
   Eigen::VectorXd action(d_a);
   for (Index t = 0; t < T; ++t) {
@@ -125,12 +126,17 @@ void MetaTrainer<Tasks, Learner, Agent>::run_meta_episode(Env& env, Rng& rng, Mo
       episode_actions_.col(t) = action_f_;
       episode_next_obs_.col(t) = next_f_;
       episode_rewards_(0, t) = S(r.reward);
+      if constexpr (learner_observes_collection) episode_next_rows_.col(t) = next_aug_;
       aug_.swap(next_aug_);
       ++env_steps_;
     }
     obs = env.acting_observation();  // B6 handled by the wrapper's config
   }
-  if (mode != Mode::evaluate) vae_buffers_.add(task_slot, episode_actions_, episode_next_obs_, episode_rewards_);
+  if (mode != Mode::evaluate) {
+    vae_buffers_.add(task_slot, episode_actions_, episode_next_obs_, episode_rewards_);
+    if constexpr (learner_observes_collection)
+      learner_.observe_collected_meta_episode(episode_next_rows_, episode_rewards_, rng, Compute{});
+  }
 }
 
 template <TaskDistribution Tasks, BeliefLearner Learner, MetaTrainerAgent Agent>

@@ -141,6 +141,9 @@ class BeliefDump {
         for (Index i = 0; i < k; ++i) num(double((*m)(i, 0)));
       const Index rows = s.agent_input->rows();
       for (Index i = 0; i < 2 * k; ++i) num(double((*s.agent_input)(rows - 2 * k + i, 0)));
+    } else if constexpr (requires { b.mean; b.variance; b.z; }) {  // a sampled task variable (PEARL)
+      for (const auto* m : {&b.mean, &b.variance, &b.z})
+        for (Index i = 0; i < m->rows(); ++i) num(double((*m)(i, 0)));
     }
     rows_ += row + "\n";
   }
@@ -162,6 +165,9 @@ class BeliefDump {
     if constexpr (requires { b.mu_r; b.logvar_r; b.mu_l; b.logvar_l; })
       for (const char* name : {"mu_r", "logvar_r", "mu_l", "logvar_l", "mu_mix", "logvar_mix"})
         for (Index i = 0; i < b.mu_r.rows(); ++i) h += std::string(",") + name + "_" + std::to_string(i);
+    else if constexpr (requires { b.mean; b.variance; b.z; })
+      for (const char* name : {"mu_z", "var_z", "z"})
+        for (Index i = 0; i < b.mean.rows(); ++i) h += std::string(",") + name + "_" + std::to_string(i);
     return h + "\n";
   }
 
