@@ -126,7 +126,7 @@ TEST_CASE("PEARL: collection clears a collected task's encoder buffer; the RL bu
   CHECK(trainer.context_dim() == 2 + 2 + 1);
 }
 
-TEST_CASE("PEARL: the meta-test acts on a prior sample, then on the posterior of the meta-episode so far") {
+TEST_CASE("PEARL: the meta-test acts on a prior sample, then on the posterior of the meta-episode so far (or online)") {
   auto c = tiny(Pearl::Config{});
   c.wrapper.episodes_per_task = 3;
   Pearl trainer(small_tasks(), c, 6);
@@ -172,6 +172,21 @@ TEST_CASE("PEARL: the meta-test acts on a prior sample, then on the posterior of
   other.evaluate(tasks, rng2, 3, [&](const Pearl::Step& s) { means.push_back(s.belief->mean.col(0)); });
   CHECK(means[60] == Eigen::VectorXf::Zero(3));
   CHECK(means[120] != Eigen::VectorXf::Zero(3));
+  // Online: after the prior episode, the posterior follows every step.
+  c2.prior_eval_episodes = 1;
+  c2.online_posterior = true;
+  Pearl online(small_tasks(), c2, 6);
+  online.step();
+  std::vector<Eigen::VectorXf> zs, online_means;
+  sb::Rng rng3(4);
+  online.evaluate(tasks, rng3, 3, [&](const Pearl::Step& s) {
+    zs.push_back(s.belief->z.col(0));
+    online_means.push_back(s.belief->mean.col(0));
+  });
+  CHECK(zs[1] == zs[0]);  // episode 1 keeps its prior sample
+  CHECK(online_means[59] == Eigen::VectorXf::Zero(3));
+  CHECK(zs[62] != zs[61]);  // episode 2 resamples after every step
+  CHECK(online_means[62] != online_means[61]);
 }
 
 TEST_CASE("PEARL: same seed, same bits on 1 or 2 threads; a checkpoint resumes bit-identically; bad settings") {

@@ -95,8 +95,8 @@ double kl_to_standard_normal(ConstMatrixRef<S> mean, ConstMatrixRef<S> variance)
 /// the inner observation (without the BAMDP flag unless `observe_done_flag`).
 /// Meta-test (evaluate): per task, N episodes; episode k < `prior_eval_episodes` acts on a fresh
 /// prior sample, later episodes on one sample from the posterior of every transition of the
-/// meta-episode so far (the posterior does not change inside an episode); the action is the
-/// policy's mean.
+/// meta-episode so far (the posterior does not change inside an episode unless `online_posterior`);
+/// the action is the policy's mean.
 /// @tparam Tasks models TaskDistribution
 /// @tparam EncoderNet models Module: the per-transition net of the encoder
 /// @tparam Agent models MetaTrainerAgent, e.g. SAC
@@ -135,6 +135,9 @@ class PearlTrainer {
     bool observe_done_flag = false;       ///< the policy and the context see the BAMDP flag (PEARL: no)
     bool terminal_on_success = false;     ///< a goal-reaching step stops bootstrapping (SimBelief's rule; PEARL's envs never end early)
     Index prior_eval_episodes = 1;        ///< num_exp_traj_eval: meta-test episodes on a prior sample
+    /// Meta-test: after the prior episodes, re-infer the posterior and resample z after every step
+    /// (PEARL's "online" evaluation) instead of once per episode.
+    bool online_posterior = false;
     Index policy_buffer_capacity = 1000000;   ///< rows per task (grows on demand)
     Index encoder_buffer_capacity = 1000000;  ///< rows per task (grows on demand)
     Index threads = 1;                    ///< >= 2: large products cut over two cores (same results)
@@ -161,6 +164,7 @@ class PearlTrainer {
       v("observe_done_flag", c.observe_done_flag);
       v("terminal_on_success", c.terminal_on_success);
       v("prior_eval_episodes", c.prior_eval_episodes);
+      v("online_posterior", c.online_posterior);
       v("policy_buffer_capacity", c.policy_buffer_capacity);
       v("encoder_buffer_capacity", c.encoder_buffer_capacity);
       v("threads", c.threads);

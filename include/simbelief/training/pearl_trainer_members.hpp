@@ -241,18 +241,20 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
       info.action = &action;
       info.result = &r;
       observer(static_cast<const Step&>(info));
-      if (env.inner_done() && !env.done()) {
-        // Between episodes only: a prior sample for the first prior_eval_episodes, then one sample
-        // of the posterior of everything seen in this meta-episode.
-        if (++finished >= config_.prior_eval_episodes) {
-          encoder_.posterior(episode_context_.leftCols(seen), 1);
-          acting_.mean = encoder_.mean();
-          acting_.variance = encoder_.variance();
-          fill_standard_normal(acting_.z, rng);
-          acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
-        } else {
-          sample_prior_z(rng);
-        }
+      if (env.done()) break;
+      const bool boundary = env.inner_done();
+      if (boundary) ++finished;
+      // Between episodes: a prior sample for the first prior_eval_episodes, then one sample of the
+      // posterior of everything seen in this meta-episode; online, that posterior after every step.
+      const bool posterior = finished >= config_.prior_eval_episodes;
+      if (posterior && (boundary || config_.online_posterior)) {
+        encoder_.posterior(episode_context_.leftCols(seen), 1);
+        acting_.mean = encoder_.mean();
+        acting_.variance = encoder_.variance();
+        fill_standard_normal(acting_.z, rng);
+        acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
+      } else if (boundary) {
+        sample_prior_z(rng);
       }
       obs = env.acting_observation();
     }
