@@ -9,6 +9,7 @@
 
 #include "env/config_error_check.hpp"
 #include "support/point_robot_learning.hpp"
+#include "support/tiny_trainer.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -31,26 +32,15 @@ sb::HyperXLearner<>::Config tiny_learner() {
   c.exploration.rnd = {.embedding = 8, .hidden = {16}, .output_dim = 8};
   return c;
 }
-// The trainer test config of test_meta_trainer.cpp, made HyperX.
+// The trainer tests' small config (tests/support/tiny_trainer.hpp), three iterations, made HyperX.
 HyperXTrainer::Config tiny_trainer() {
-  sb::MetaTrainer<sb::PointRobotTasks>::Config c;
-  c.learner.vae.encoder = {.hidden_dim = 32, .latent_dim = 4, .action_embedding = 0, .state_embedding = 8, .reward_embedding = 4};
-  c.learner.vae.decoder = {.state_embedding = 8, .hidden = {16}};
-  c.agent.policy.net = {.hidden = {32, 32}};
-  c.agent.critic.net = {.hidden = {32, 32}};
+  auto c = trainer_test::tiny_config();
   c.iterations = 3;
-  c.initial_rollouts = 1;
-  c.tasks_per_iteration = 2;
-  c.rollouts_per_task = 1;
-  c.rl_updates_per_iteration = 3;
-  c.vae_updates_per_iteration = 2;
-  c.meta_batch = 4;
-  c.batch_per_task = 8;
   sb::HyperXBonusConfig bonus;
   bonus.rnd = {.embedding = 8, .hidden = {32}, .output_dim = 16};
   return sb::presets::hyperx<sb::PointRobotTasks>(c, bonus);
 }
-sb::PointRobotTasks small_tasks(sb::Rng& rng) { return sb::PointRobotTasks({.num_tasks = 10, .num_train = 8, .num_eval = 2}, rng); }
+using trainer_test::small_tasks;
 
 // Stored rows [o | mu_r | logvar_r | ...] of the learner's layout, uniform in [-1, 1].
 sb::Matrix<float> random_rows(const sb::HyperXLearner<>& learner, sb::Index n, sb::Rng& rng) {

@@ -18,7 +18,6 @@ args=("${common[@]}" --iterations 3)
 "$bin" "${args[@]}" --threads 2 --algorithm hyperx --out "$dir/hyperx" > "$dir/hyperx.log"
 "$bin" "${args[@]}" --threads 1 --algorithm hyperx --out "$dir/hyperx_1t" > /dev/null
 "$bin" "${args[@]}" --threads 2 --algorithm varibad --out "$dir/varibad" > /dev/null
-digest() { python3 "$root/tools/fingerprint.py" "$1" | cut -d' ' -f1; }
 check "the run line names the algorithm" 'grep -q "^HyperX (off-policy), PointRobotSparse, preset fast" "$dir/hyperx.log"'
 check "one thread or two: the same bits" '[ "$(digest "$dir/hyperx")" = "$(digest "$dir/hyperx_1t")" ]'
 check "the bonuses change training: not VariBAD's bits" '[ "$(digest "$dir/hyperx")" != "$(digest "$dir/varibad")" ]'
@@ -63,14 +62,9 @@ PY
 expect_error "a negative bonus weight is refused naming its key" 'exploration.hyper_state_weight' \
   "$bin" --config "$dir/bad.json" --dump-config
 "$bin" "${common[@]}" --threads 2 --algorithm hyperx --iterations 6 --out "$dir/whole" > /dev/null
-"$bin" "${common[@]}" --threads 2 --algorithm hyperx --iterations 6 --checkpoint-every 1 --out "$dir/resumed" > /dev/null &
-pid=$!
-while [ ! -f "$dir/resumed/checkpoints/latest.ckpt" ] && kill -0 "$pid" 2>/dev/null; do sleep 0.02; done
-kill -9 "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-"$bin" --resume "$dir/resumed" > "$dir/resume.log"
-check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resume.log"'
-check "the resumed run is HyperX" 'grep -q "^HyperX (off-policy)" "$dir/resume.log"'
+killed_and_resumed "$bin" "$dir/resumed" "${common[@]}" --threads 2 --algorithm hyperx --iterations 6
+check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resumed.resume.log"'
+check "the resumed run is HyperX" 'grep -q "^HyperX (off-policy)" "$dir/resumed.resume.log"'
 check "a HyperX run killed after a checkpoint resumes: same digest as the whole run" '[ "$(digest "$dir/resumed")" = "$(digest "$dir/whole")" ]'
 finish_checks
 echo "all HyperX checks passed"

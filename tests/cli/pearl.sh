@@ -14,7 +14,6 @@ source "$(dirname "$0")/checks.sh"
 common=(--algorithm pearl --preset fast --seed 4 --eval-every 1 --rl-updates 10)
 "$bin" "${common[@]}" --iterations 2 --threads 2 --out "$dir/pearl" > "$dir/pearl.log"
 "$bin" "${common[@]}" --iterations 2 --threads 1 --out "$dir/pearl_1t" > /dev/null
-digest() { python3 "$root/tools/fingerprint.py" "$1" | cut -d' ' -f1; }
 check "the run line names the algorithm" 'grep -q "^PEARL, PointRobotSparse, preset fast" "$dir/pearl.log"'
 check "one thread or two: the same bits" '[ "$(digest "$dir/pearl")" = "$(digest "$dir/pearl_1t")" ]'
 check "labels and PEARL's trainer section" 'python3 - "$dir" <<"PY"
@@ -49,14 +48,9 @@ expect_error "an ablation is refused naming it" 'run.ablation: "latent-off" is a
   "$bin" --algorithm pearl --ablation latent-off --dump-config
 expect_error "--vae-updates is refused" '--vae-updates: PEARL has no VAE' "$bin" --algorithm pearl --vae-updates 3 --dump-config
 "$bin" "${common[@]}" --threads 2 --iterations 5 --out "$dir/whole" > /dev/null
-"$bin" "${common[@]}" --threads 2 --iterations 5 --checkpoint-every 1 --out "$dir/resumed" > /dev/null &
-pid=$!
-while [ ! -f "$dir/resumed/checkpoints/latest.ckpt" ] && kill -0 "$pid" 2>/dev/null; do sleep 0.02; done
-kill -9 "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-"$bin" --resume "$dir/resumed" > "$dir/resume.log"
-check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resume.log"'
-check "the resumed run is PEARL" 'grep -q "^PEARL, " "$dir/resume.log"'
+killed_and_resumed "$bin" "$dir/resumed" "${common[@]}" --threads 2 --iterations 5
+check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resumed.resume.log"'
+check "the resumed run is PEARL" 'grep -q "^PEARL, " "$dir/resumed.resume.log"'
 check "a PEARL run killed after a checkpoint resumes: same digest as the whole run" '[ "$(digest "$dir/resumed")" = "$(digest "$dir/whole")" ]'
 finish_checks
 echo "all PEARL checks passed"

@@ -18,7 +18,6 @@ args=("${common[@]}" --iterations 2)
 "$bin" "${args[@]}" --algorithm varibad --out "$dir/varibad" > "$dir/varibad.log"
 "$bin" "${args[@]}" --ablation latent-off --out "$dir/latent_off" > "$dir/latent_off.log"
 "$bin" "${args[@]}" --out "$dir/simbelief" > "$dir/simbelief.log"
-digest() { python3 "$root/tools/fingerprint.py" "$1" | cut -d' ' -f1; }
 check "varibad (matched) computes the latent-off ablation's bits" '[ "$(digest "$dir/varibad")" = "$(digest "$dir/latent_off")" ]'
 check "and not SimBelief's" '[ "$(digest "$dir/varibad")" != "$(digest "$dir/simbelief")" ]'
 check "the run line names the algorithm" 'grep -q "^VariBAD (off-policy), PointRobotSparse, preset fast" "$dir/varibad.log"'
@@ -55,13 +54,8 @@ printf '{"run": {"algorithm": "hyper"}}\n' > "$dir/bad.json"
 expect_error "an unknown algorithm in a config file is refused naming the key" 'run.algorithm: unknown algorithm "hyper"' \
   "$bin" --config "$dir/bad.json" --dump-config
 "$bin" "${common[@]}" --algorithm varibad --iterations 6 --out "$dir/whole" > /dev/null
-"$bin" "${common[@]}" --algorithm varibad --iterations 6 --checkpoint-every 1 --out "$dir/resumed" > /dev/null &
-pid=$!
-while [ ! -f "$dir/resumed/checkpoints/latest.ckpt" ] && kill -0 "$pid" 2>/dev/null; do sleep 0.02; done
-kill -9 "$pid" 2>/dev/null || true
-wait "$pid" 2>/dev/null || true
-"$bin" --resume "$dir/resumed" > "$dir/resume.log"
-check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resume.log"'
+killed_and_resumed "$bin" "$dir/resumed" "${common[@]}" --algorithm varibad --iterations 6
+check "the resume started from a checkpoint" 'grep -q "resumed from" "$dir/resumed.resume.log"'
 check "a VariBAD run killed after a checkpoint resumes: same digest as the whole run" '[ "$(digest "$dir/resumed")" = "$(digest "$dir/whole")" ]'
 finish_checks
 echo "all VariBAD checks passed"

@@ -53,16 +53,15 @@ namespace point_robot {
 /// 10 tasks per iteration of 2 prior and 15 posterior episodes (oyster's 100 : 900 steps at H = 60),
 /// 1000 updates of 16 tasks x 256 rows with 1024 context transitions, KL weight 1, 500 iterations.
 inline PearlTrainer<PointRobotTasks>::Config pearl_native() {
-  PearlTrainer<PointRobotTasks>::Config c;
-  c.agent.policy.net = {.hidden = {300, 300, 300}, .init = InitScheme::rlkit, .last_layer_init = 1e-3};
-  c.agent.critic.net = {.hidden = {300, 300, 300}, .init = InitScheme::rlkit, .last_layer_init = 3e-3};
+  PearlTrainer<PointRobotTasks>::Config c;  // the trainer's defaults are oyster's
+  const Trainer::Config simbelief = reference();
+  c.agent = simbelief.agent;  // rlkit init, gamma 0.9, alpha 0.01, tau 0.005: the same as oyster's here
+  c.agent.policy.net.hidden = {300, 300, 300};
+  c.agent.critic.net.hidden = {300, 300, 300};
   c.agent.policy_optimizer.lr = 3e-4;
   c.agent.critic_optimizer.lr = 3e-4;
-  c.agent.gamma = 0.9;
-  c.agent.alpha = 0.01;
-  c.agent.tau = 0.005;
   c.agent.grad_clip_value = 0;
-  c.wrapper.episodes_per_task = 2;
+  c.wrapper = simbelief.wrapper;
   return c;
 }
 }  // namespace point_robot

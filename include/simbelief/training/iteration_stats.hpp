@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// @brief What MetaTrainer reports: BasicIterationStats (one iteration), EvaluationResult (one
-/// evaluation of a task list) and EvaluationStep (one step of an evaluation, for observers).
+/// @brief What the trainers report: BasicIterationStats (one iteration), EvaluationResult (one
+/// evaluation of a task list) and EvaluationStep (one step of an evaluation, for observers), with the
+/// small helpers every trainer shares (folding update statistics, seeding the trainer's streams).
 #pragma once
 #include <simbelief/belief/bisim_belief_learner.hpp>
 #include <simbelief/core/step_result.hpp>
 #include <simbelief/core/types.hpp>
 #include <simbelief/rl/sac.hpp>
 
+#include <cstdint>
 #include <vector>
 
 namespace simbelief {
@@ -64,6 +66,36 @@ struct BasicIterationStats {
   Index rl_updates = 0, vae_updates = 0;  ///< updates this iteration made
   bool finite = true;             ///< every update of the iteration reported finite values
 };
+
+/// A trainer's training and evaluation streams from a copy of `rng` (one draw each), leaving `rng`
+/// as it was: the trainers' constructors that take the caller's stream.
+inline void seed_trainer_streams(const Rng& rng, Rng& training, Rng& evaluation) {
+  Rng copy = rng;
+  training.seed(copy());
+  evaluation.seed(copy());
+}
+/// A trainer's training and evaluation streams from one run seed (the networks use seed + 1): the
+/// trainers' seeded constructors, which MetaRun uses.
+inline void seed_trainer_streams(std::uint64_t seed, Rng& training, Rng& evaluation) {
+  training.seed(seed);
+  evaluation.seed(seed ^ 0x9e3779b97f4a7c15ULL);
+}
+
+/// Folds RL update `u` (0-based) of an iteration's `count` into its means and maxima; stats.sac and
+/// stats.latent hold that update's statistics.
+template <class AgentStats, class LearnerStats, class SequenceStats>
+void fold_update_stats(BasicIterationStats<AgentStats, LearnerStats, SequenceStats>& stats, Index u, Index count) {
+  const double w = 1.0 / double(count);
+  accumulate_stats(stats.sac_mean, stats.sac, w);
+  accumulate_stats(stats.latent_mean, stats.latent, w);
+  if (u == 0) {
+    stats.sac_max = stats.sac;
+    stats.latent_max = stats.latent;
+  } else {
+    keep_maxima(stats.sac_max, stats.sac);
+    keep_maxima(stats.latent_max, stats.latent);
+  }
+}
 
 /// The statistics of the default composition (SAC and BisimBeliefLearner).
 using IterationStats = BasicIterationStats<SACStats, LatentStats, ElboStats>;

@@ -111,9 +111,7 @@ class MetaTrainer {
   /// Builds the networks from `rng`. The trainer's own training and evaluation streams (step(),
   /// evaluate(tasks)) are seeded from a copy of it, so `rng` advances by the networks' draws only.
   MetaTrainer(Tasks tasks, Config config, Rng& rng) : MetaTrainer(std::move(tasks), std::move(config), rng, 0) {
-    Rng copy = rng;
-    training_rng_.seed(copy());
-    evaluation_rng_.seed(copy());
+    seed_trainer_streams(rng, training_rng_, evaluation_rng_);
   }
 
   /// Everything from one seed, as the run layer (MetaRun) and the examples do: the networks from
@@ -122,8 +120,7 @@ class MetaTrainer {
   /// uninterrupted one would.
   MetaTrainer(Tasks tasks, Config config, std::uint64_t seed)
       : MetaTrainer(std::move(tasks), std::move(config), Rng(seed + 1), 0) {
-    training_rng_.seed(seed);
-    evaluation_rng_.seed(seed ^ 0x9e3779b97f4a7c15ULL);
+    seed_trainer_streams(seed, training_rng_, evaluation_rng_);
   }
 
   /// One iteration drawing from the trainer's own training stream.
@@ -326,16 +323,7 @@ class MetaTrainer {
   void rl_updates(Rng& rng, Stats& stats, const Compute& compute) {
     for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) {
       rl_update(rng, stats, u + 1 < config_.rl_updates_per_iteration, compute);
-      const double w = 1.0 / double(config_.rl_updates_per_iteration);
-      accumulate_stats(stats.sac_mean, stats.sac, w);
-      accumulate_stats(stats.latent_mean, stats.latent, w);
-      if (u == 0) {
-        stats.sac_max = stats.sac;
-        stats.latent_max = stats.latent;
-      } else {
-        keep_maxima(stats.sac_max, stats.sac);
-        keep_maxima(stats.latent_max, stats.latent);
-      }
+      fold_update_stats(stats, u, config_.rl_updates_per_iteration);
     }
   }
 

@@ -174,15 +174,12 @@ class PearlTrainer {
 
   /// Builds the networks from `rng`; the training and evaluation streams are seeded from a copy.
   PearlTrainer(Tasks tasks, Config config, Rng& rng) : PearlTrainer(std::move(tasks), std::move(config), rng, 0) {
-    Rng copy = rng;
-    training_rng_.seed(copy());
-    evaluation_rng_.seed(copy());
+    seed_trainer_streams(rng, training_rng_, evaluation_rng_);
   }
   /// Everything from one seed, as MetaTrainer's seeded constructor (the run layer uses it).
   PearlTrainer(Tasks tasks, Config config, std::uint64_t seed)
       : PearlTrainer(std::move(tasks), std::move(config), Rng(seed + 1), 0) {
-    training_rng_.seed(seed);
-    evaluation_rng_.seed(seed ^ 0x9e3779b97f4a7c15ULL);
+    seed_trainer_streams(seed, training_rng_, evaluation_rng_);
   }
 
  private:

@@ -58,16 +58,7 @@ bool PearlTrainer<Tasks, EncoderNet, Agent>::step(Rng& rng) {
   const Compute compute = context_->compute();
   for (Index u = 0; u < config_.rl_updates_per_iteration; ++u) {
     rl_update(rng, stats, compute);
-    const double w = 1.0 / double(config_.rl_updates_per_iteration);
-    accumulate_stats(stats.sac_mean, stats.sac, w);
-    accumulate_stats(stats.latent_mean, stats.latent, w);
-    if (u == 0) {
-      stats.sac_max = stats.sac;
-      stats.latent_max = stats.latent;
-    } else {
-      keep_maxima(stats.sac_max, stats.sac);
-      keep_maxima(stats.latent_max, stats.latent);
-    }
+    fold_update_stats(stats, u, config_.rl_updates_per_iteration);
   }
   const auto t2 = std::chrono::steady_clock::now();
   stats.rl_updates = config_.rl_updates_per_iteration;
