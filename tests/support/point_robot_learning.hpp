@@ -9,7 +9,7 @@
 
 namespace learning_test {
 struct LearningResult {
-  double trained_success, random_success, trained_return, seconds;
+  double trained_success, random_success, trained_return, random_return, seconds;
 };
 // A small seeded training on Point-Robot-Sparse (40 iterations, about 20 s on 2 cores), then the
 // deterministic policy and the random policy (uniform actions in [-1, 1]^2) on the same eval tasks
@@ -53,7 +53,7 @@ LearningResult point_robot_learning(Method&& method) {
   sb::Rng eval_rng(21);
   const auto trained = trainer.evaluate(eval_tasks, eval_rng);
   sb::Rng random_rng(21), action_rng(5);
-  double random_success = 0;
+  double random_success = 0, random_return = 0;
   for (const auto& goal : eval_tasks) {
     sb::BamdpWrapper<sb::PointRobot> env(tasks.make_environment(), {.episodes_per_task = 2});
     env.set_task(goal);
@@ -64,12 +64,14 @@ LearningResult point_robot_learning(Method&& method) {
       a << sb::uniform(action_rng, -1, 1), sb::uniform(action_rng, -1, 1);
       const sb::StepResult r = env.step(a);
       success = success || r.success;
+      random_return += r.reward;
       done = r.done;
     }
     random_success += success ? 1.0 : 0.0;
   }
+  random_return /= double(eval_tasks.size());
   random_success /= double(eval_tasks.size());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return {trained.success, random_success, trained.return_mean, seconds};
+  return {trained.success, random_success, trained.return_mean, random_return, seconds};
 }
 }  // namespace learning_test

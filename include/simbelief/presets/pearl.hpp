@@ -4,7 +4,8 @@
 /// it SimBelief's budget (matched) or PEARL's own values (native).
 ///
 /// - `matched`: `pearl<Tasks>(simbelief_config)`: SimBelief's SAC (sizes, rates, gamma, alpha,
-///   clipping), N, iterations, RL updates per iteration, meta-batch and rows per task; its encoder
+///   clipping) with reward_scale = 1 / alpha, N, iterations, RL updates per iteration, meta-batch and
+///   rows per task; its encoder
 ///   as wide as SimBelief's GRU (two layers) with SimBelief's K; its collection in episodes equal to
 ///   SimBelief's env steps (the initial pool, and per iteration the same tasks x episodes, the first
 ///   N of each task's episodes on the prior, the rest on the posterior); 128 context transitions.
@@ -41,6 +42,7 @@ typename PearlTrainer<Tasks>::Config pearl(const typename MetaTrainer<Tasks>::Co
   c.meta_batch = simbelief.meta_batch;
   c.batch_per_task = simbelief.batch_per_task;
   c.context_batch = 128;
+  c.reward_scale = 1.0 / simbelief.agent.alpha;  // alpha = 1 / c: the critic's scale for the encoder
   c.threads = simbelief.threads;
   c.products = simbelief.products;
   return c;

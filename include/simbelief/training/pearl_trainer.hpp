@@ -78,12 +78,13 @@ double kl_to_standard_normal(ConstMatrixRef<S> mean, ConstMatrixRef<S> variance)
 
 /// PEARL's training loop and meta-test, in its shared-SAC form: the library's SAC (twin critics,
 /// target critics, fixed alpha) on x = [o, z], with alpha = 1 / reward_scale standing in for PEARL's
-/// SAC-v1 reward scale (docs/baselines.md, "PEARL"). One RL update:
+/// SAC-v1 reward scale, and the critic's gradient into the encoder scaled back to PEARL's units
+/// (Config::reward_scale; docs/baselines.md, "PEARL"). One RL update:
 /// 1. for each of `meta_batch` train tasks drawn with replacement, `context_batch` transitions drawn
 ///    uniformly, unordered, from its encoder buffer; q(z | c) = the product of their factors
 ///    (PermutationInvariantEncoder), z = mu + sigma eps, one z per task;
 /// 2. the critic step on `batch_per_task` rows per task from its RL buffer with x = [o, z] and
-///    x' = [o', z]; dL_Q/dz (the z rows of dL_Q/dx, summed over each task's rows) and
+///    x' = [o', z]; reward_scale^2 dL_Q/dz (the z rows of dL_Q/dx, summed over each task's rows) and
 ///    kl_weight * dKL/d(mu, var) (the KL summed over tasks and dims) train the encoder, one Adam step;
 /// 3. the actor step on x with z held fixed (no gradient into the encoder).
 /// Collection per iteration (oyster's rl_algorithm): for `tasks_per_iteration` random train tasks,
@@ -131,6 +132,12 @@ class PearlTrainer {
     Index batch_per_task = 256;           ///< RL rows per task per update (batch_size)
     Index context_batch = 1024;           ///< context transitions per task per update (embedding_batch_size)
     double kl_weight = 1.0;               ///< kl_lambda (the KL is summed over tasks and dims)
+    /// PEARL's reward scale c (oyster: 100 on the sparse point robot, 5 on cheetah and walker). The
+    /// library's SAC trains on r with alpha = 1/c (set by the presets), whose Q values are 1/c of
+    /// PEARL's; the critic's gradient into the encoder, 2 (Q - y) dQ/dz, is then 1/c^2 of PEARL's.
+    /// It is multiplied by c^2 before the KL's is added, so that L_Q and kl_weight KL keep PEARL's
+    /// balance (without it the KL wins and the posterior collapses to the prior).
+    double reward_scale = 100.0;
     bool context_next_obs = false;        ///< context c = [o, a, r, o'] (use_next_obs_in_context) instead of [o, a, r]
     bool observe_done_flag = false;       ///< the policy and the context see the BAMDP flag (PEARL: no)
     bool terminal_on_success = false;     ///< a goal-reaching step stops bootstrapping (SimBelief's rule; PEARL's envs never end early)
@@ -160,6 +167,7 @@ class PearlTrainer {
       v("batch_per_task", c.batch_per_task);
       v("context_batch", c.context_batch);
       v("kl_weight", c.kl_weight);
+      v("reward_scale", c.reward_scale);
       v("context_next_obs", c.context_next_obs);
       v("observe_done_flag", c.observe_done_flag);
       v("terminal_on_success", c.terminal_on_success);
@@ -274,8 +282,8 @@ class PearlTrainer {
   const TaskReplay<S>& policy_buffers() const noexcept { return policy_buffers_; }
   const TaskReplay<S>& encoder_buffers() const noexcept { return encoder_buffers_; }
   /// What the last RL update's encoder step read: the context (d_c x meta_batch * context_batch),
-  /// the reparameterisation noise (K x meta_batch) and dL_Q/dz (K x meta_batch). Valid until the
-  /// next step() or update.
+  /// the reparameterisation noise (K x meta_batch) and the critic's dL_Q/dz (K x meta_batch, before
+  /// the reward_scale^2 factor). Valid until the next step() or update.
   struct LastUpdate {
     const Matrix<S>& context;
     const Matrix<S>& eps;

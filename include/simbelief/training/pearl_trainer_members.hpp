@@ -29,6 +29,8 @@ auto PearlTrainer<Tasks, EncoderNet, Agent>::validated(Config c) -> Config {
   detail::require(c.context_batch >= 1, where, "context_batch", "must be >= 1", c.context_batch);
   detail::require(std::isfinite(c.kl_weight) && c.kl_weight >= 0, where, "kl_weight", "must be finite and >= 0",
                   c.kl_weight);
+  detail::require(std::isfinite(c.reward_scale) && c.reward_scale > 0, where, "reward_scale", "must be finite and > 0",
+                  c.reward_scale);
   detail::require(c.prior_eval_episodes >= 0, where, "prior_eval_episodes", "must be >= 0", c.prior_eval_episodes);
   detail::require(c.policy_buffer_capacity >= 1, where, "policy_buffer_capacity", "must be >= 1",
                   c.policy_buffer_capacity);
@@ -167,11 +169,11 @@ void PearlTrainer<Tasks, EncoderNet, Agent>::rl_update(Rng& rng, Stats& stats, c
   dz_.resize(K, M);
   for (Index m = 0; m < M; ++m) dz_.col(m) = d_x_q.block(obs_dim_, m * B, K, B).rowwise().sum();
   // z = mu + sqrt(var) eps: dz/dvar = eps / (2 sqrt(var)); KL(q || N(0, I)) summed: d/dmu = mu,
-  // d/dvar = (1 - 1/var) / 2.
-  const S w = S(config_.kl_weight);
-  d_variance_ = dz_.array() * eps_.array() / (S(2) * detail::exact_sqrt(variance.array())) +
+  // d/dvar = (1 - 1/var) / 2. The critic's part in PEARL's units: times c^2 (Config::reward_scale).
+  const S w = S(config_.kl_weight), scale = S(config_.reward_scale * config_.reward_scale);
+  d_variance_ = scale * dz_.array() * eps_.array() / (S(2) * detail::exact_sqrt(variance.array())) +
                 w * S(0.5) * (S(1) - variance.array().inverse());
-  d_mean_ = dz_ + w * mean;
+  d_mean_ = scale * dz_ + w * mean;
   PearlStats pearl;
   pearl.kl = kl_to_standard_normal<S>(mean, variance);
   pearl.posterior_variance = double(variance.mean());
