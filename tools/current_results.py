@@ -23,9 +23,13 @@ import sys
 
 ZEN5_FAST = "Zen 5 4.44 GHz"
 ZEN5_OLD = "Zen 5 3.61 GHz"
+ZEN5_SLOW = "Zen 5 2.6 GHz"
 
 POINT_FAST = ("./build/examples/point_robot_sparse --preset fast --seed S --threads 2 --ablation A "
               "--out results/zen5_r7_A_sS --ood-radius 1.1 --ood-radius 1.2   # A = none, latent-off; S = 1, 2, 3")
+POINT_BASELINE = ("./build/examples/point_robot_sparse --algorithm A --preset fast --seed S --threads 1 "
+                  "--out results/r8_A_fast_sS --ood-radius 1.1 --ood-radius 1.2   # A = hyperx, pearl; S = 1, 2, 3; "
+                  "two runs side by side")
 POINT_NOFC = ("./build-nofc/examples/point_robot_sparse --preset fast --seed S --threads 2 --ablation A "
               "--out results/zen5_nofc_A_sS --ood-radius 1.1 --ood-radius 1.2   # build: -DSIMBELIEF_FP_CONTRACT_OFF=ON")
 
@@ -34,8 +38,12 @@ POINT_NOFC = ("./build-nofc/examples/point_robot_sparse --preset fast --seed S -
 CURRENT = [
     dict(suite="Point-Robot-Sparse", preset="`fast`, SimBelief (round 7)", runs=["zen5_r7_none_s*"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe", command=POINT_FAST),
-    dict(suite="Point-Robot-Sparse", preset="`fast`, latent belief off (round 7)", runs=["zen5_r7_latent-off_s*"],
+    dict(suite="Point-Robot-Sparse", preset="`fast`, latent belief off = VariBAD matched (round 7)", runs=["zen5_r7_latent-off_s*"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe", command=POINT_FAST),
+    dict(suite="Point-Robot-Sparse", preset="`fast`, HyperX (off-policy, matched; round 8)⁴", runs=["r8_hyperx_fast_s*"],
+         metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="00d0436", command=POINT_BASELINE),
+    dict(suite="Point-Robot-Sparse", preset="`fast`, PEARL (shared-SAC, matched; round 8)⁴", runs=["r8_pearl_fast_s*"],
+         metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="775a006", command=POINT_BASELINE),
     dict(suite="Point-Robot-Sparse", preset="`reference`, 20 iterations", runs=["zen5_reference_s73"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe",
          command="./build/examples/point_robot_sparse --preset reference --seed 73 --iterations 20 --eval-every 5 "
