@@ -126,6 +126,9 @@ struct Example {
   std::function<sb::HyperXBonusConfig()> hyperx_bonus;
   /// PEARL's own values for this suite ("--algorithm pearl --preset native"); empty: none yet.
   std::function<typename PearlTrainer::Config()> pearl_native;
+  /// What PEARL's configs set for this suite on top of the matched conversion (e.g. the walker's o' in
+  /// the context); empty: nothing.
+  std::function<void(typename PearlTrainer::Config&)> pearl_suite;
   std::function<long(const std::string& preset)> default_eval_every;
   Env env{};                ///< the default environment part
   /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
@@ -197,10 +200,14 @@ template <class TrainerT, class Ex>
 typename TrainerT::Config preset_config(const Ex& ex, const std::string& name, const std::string& algorithm) {
   if constexpr (std::same_as<TrainerT, typename Ex::PearlTrainer>) {
     if (name == "native") {
-      if (!ex.pearl_native) throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for pearl yet");
+      if (!ex.pearl_native)
+        throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for pearl yet");
       return ex.pearl_native();
     }
-    return sb::presets::pearl<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
+    typename Ex::PearlTrainer::Config c =
+        sb::presets::pearl<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
+    if (ex.pearl_suite) ex.pearl_suite(c);
+    return c;
   } else if constexpr (std::same_as<TrainerT, typename Ex::HyperXTrainer>) {
     return sb::presets::hyperx<typename Ex::Tasks>(default_composition_config(ex, name, algorithm),
                                                   ex.hyperx_bonus ? ex.hyperx_bonus() : sb::HyperXBonusConfig{});
@@ -252,8 +259,10 @@ Effective<Ex, TrainerT> effective_config(const Ex& ex, const Cli& cli, const Jso
   if (cli.iterations) e.trainer.iterations = *cli.iterations;
   if (cli.rl_updates) e.trainer.rl_updates_per_iteration = *cli.rl_updates;
   if (cli.vae_updates) {
-    if constexpr (requires { e.trainer.vae_updates_per_iteration; }) e.trainer.vae_updates_per_iteration = *cli.vae_updates;
-    else die(ex.program, "--vae-updates: " + algorithm_title(e.run.algorithm) + " has no VAE");
+    if constexpr (requires { e.trainer.vae_updates_per_iteration; })
+      e.trainer.vae_updates_per_iteration = *cli.vae_updates;
+    else
+      die(ex.program, "--vae-updates: " + algorithm_title(e.run.algorithm) + " has no VAE");
   }
   if (cli.threads) e.trainer.threads = *cli.threads;
   else if (!doc) e.trainer.threads = 2;
@@ -274,8 +283,9 @@ Effective<Ex, TrainerT> effective_config(const Ex& ex, const Cli& cli, const Jso
     apply_ablation(e.run.ablation, e.trainer.learner);
   } else {
     if (e.run.ablation != "none")
-      die(ex.program, "invalid config " + what + ": run.ablation: \"" + e.run.ablation + "\" is an ablation of SimBelief's "
-                      "belief learner; " + algorithm_title(e.run.algorithm) + " has none");
+      die(ex.program, "invalid config " + what + ": run.ablation: \"" + e.run.ablation +
+                          "\" is an ablation of SimBelief's belief learner; " + algorithm_title(e.run.algorithm) +
+                          " has none");
   }
   return e;
 }

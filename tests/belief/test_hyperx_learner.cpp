@@ -8,6 +8,7 @@
 #include <simbelief/presets/hyperx.hpp>
 
 #include "env/config_error_check.hpp"
+#include "support/allocation_counter.hpp"
 #include "support/point_robot_learning.hpp"
 #include "support/tiny_trainer.hpp"
 
@@ -117,6 +118,13 @@ TEST_CASE("HyperXLearner: the agent batch carries r + w (w_hs b_hs / s_hs + w_va
   CHECK(agent.reward != stored.reward);  // the bonuses are positive
   // The base learner's inputs are untouched by the bonuses: x' = [o', mu_r, logvar_r].
   CHECK(agent.next_obs.topRows(3) == stored.next_obs.topRows(3));
+
+  // Preparing a batch again allocates nothing.
+  {
+    sb::test::AllocationScope scope;
+    learner.prepare_agent_batch(stored, agent);
+    CHECK(scope.count() == 0);
+  }
 
   // A cap on the normalised bonuses.
   sb::HyperXLearner<>::Config capped = tiny_learner();

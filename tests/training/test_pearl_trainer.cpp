@@ -8,6 +8,7 @@
 #include <simbelief/presets/pearl.hpp>
 
 #include "env/config_error_check.hpp"
+#include "support/allocation_counter.hpp"
 #include "support/gradcheck.hpp"
 #include "support/point_robot_learning.hpp"
 
@@ -98,6 +99,19 @@ TEST_CASE("PEARL: the encoder's gradient is d(c^2 L_Q + kl_weight KL)/dtheta thr
   const sb::Index d_o = trainer.observation_dim(), B = c.batch_per_task;
   for (sb::Index m = 0; m < c.meta_batch; ++m)
     CHECK((last.z_gradient.col(m) - dx.block(d_o, m * B, 3, B).rowwise().sum()).norm() < 1e-12);
+}
+
+TEST_CASE("PEARL: an RL update allocates nothing after the first") {
+  auto c = tiny(Pearl::Config{});
+  c.rl_updates_per_iteration = 0;
+  Pearl trainer(small_tasks(), c, 8);
+  trainer.step();
+  sb::Rng rng(2);
+  trainer.rl_update_once(rng);
+  sb::test::AllocationScope scope;
+  trainer.rl_update_once(rng);
+  trainer.rl_update_once(rng);
+  CHECK(scope.count() == 0);
 }
 
 TEST_CASE("PEARL: collection clears a collected task's encoder buffer; the RL buffer keeps everything") {

@@ -34,7 +34,7 @@ struct HyperXBonusConfig {
   /// bonus; true copies that (w = 0 during iteration 0).
   bool zero_first_iteration_weight = false;
   Index rnd_updates_per_iteration = 1;  ///< predictor steps at the start of every iteration (rnd_update_frequency 1)
-  Index rnd_episodes = 11;              ///< meta-episodes per predictor batch, from the iteration's tasks (floor(sqrt(128)))
+  Index rnd_episodes = 11;              ///< meta-episodes per predictor step, from this iteration's tasks (HyperX: 11)
   Index rnd_steps_per_episode = 11;     ///< hyper-states per meta-episode, uniform with replacement
   std::vector<Index> state_indices{};   ///< the observation rows the RND sees (state_expl_idx); empty: all
   BasicRandomNetworkDistillation<float>::Config rnd{};  ///< prior 64-embedders, [256, 256] -> 128, scale 10, lr 1e-4
@@ -259,10 +259,12 @@ class HyperXLearner : public Base {
   const Matrix<S>& vae_error_bonuses(Decoder& decoder, const Matrix<S>& rows, const Matrix<S>& rewards, Rng& rng,
                                      const Compute& compute = Compute{}) {
     const AugmentedLayout& l = this->layout();
-    sample_diagonal_gaussian<S>(rows.middleRows(l.mu_r(), l.latent), rows.middleRows(l.lv_r(), l.latent), rng, eps_, z_);
+    sample_diagonal_gaussian<S>(rows.middleRows(l.mu_r(), l.latent), rows.middleRows(l.lv_r(), l.latent), rng, eps_,
+                                z_);
     const Matrix<S>& predicted = decoder.predict(z_, rows.topRows(l.obs), compute);
     vae_error_.resize(1, rows.cols());
-    for (Index i = 0; i < rows.cols(); ++i) vae_error_(0, i) = S(vae_error_bonus(double(predicted(0, i)), double(rewards(0, i))));
+    for (Index i = 0; i < rows.cols(); ++i)
+      vae_error_(0, i) = S(vae_error_bonus(double(predicted(0, i)), double(rewards(0, i))));
     return vae_error_;
   }
 

@@ -82,8 +82,8 @@ class PermutationInvariantEncoder {
   void backward(ConstMatrixRef<S> d_mean, ConstMatrixRef<S> d_variance, const Compute& compute = Compute{}) {
     SIMBELIEF_ASSERT(d_mean.rows() == config_.latent_dim && d_mean.cols() == groups_ && d_variance.cols() == groups_,
                      "PermutationInvariantEncoder::backward: K x groups of the last infer()");
-    product_of_gaussians_backward<S>(factor_mean_, factor_variance_, mean_, variance_, d_mean, d_variance, d_factor_mean_,
-                                     d_factor_variance_, S(config_.min_variance));
+    product_of_gaussians_backward<S>(factor_mean_, factor_variance_, mean_, variance_, d_mean, d_variance,
+                                     d_factor_mean_, d_factor_variance_, S(config_.min_variance));
     const Index K = config_.latent_dim;
     d_out_.resize(2 * K, factor_mean_.cols());
     d_out_.topRows(K) = d_factor_mean_;

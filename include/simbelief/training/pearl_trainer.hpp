@@ -60,7 +60,9 @@ void describe_metrics(V& v, const PearlStats& mean, const PearlStats& max) {
 struct NoSequenceStats {
   bool finite = true;
 };
-inline void accumulate_stats(NoSequenceStats& sum, const NoSequenceStats& x, double) { sum.finite = sum.finite && x.finite; }
+inline void accumulate_stats(NoSequenceStats& sum, const NoSequenceStats& x, double) {
+  sum.finite = sum.finite && x.finite;
+}
 inline void keep_maxima(NoSequenceStats& max, const NoSequenceStats& x) { max.finite = max.finite && x.finite; }
 template <class V>
 void describe_metrics(V&, const NoSequenceStats&) {}
@@ -140,7 +142,8 @@ class PearlTrainer {
     double reward_scale = 100.0;
     bool context_next_obs = false;        ///< context c = [o, a, r, o'] (use_next_obs_in_context) instead of [o, a, r]
     bool observe_done_flag = false;       ///< the policy and the context see the BAMDP flag (PEARL: no)
-    bool terminal_on_success = false;     ///< a goal-reaching step stops bootstrapping (SimBelief's rule; PEARL's envs never end early)
+    /// A goal-reaching step stops bootstrapping (SimBelief's rule); false: PEARL's, whose envs never end early.
+    bool terminal_on_success = false;
     Index prior_eval_episodes = 1;        ///< num_exp_traj_eval: meta-test episodes on a prior sample
     /// Meta-test: after the prior episodes, re-infer the posterior and resample z after every step
     /// (PEARL's "online" evaluation) instead of once per episode.
@@ -217,7 +220,8 @@ class PearlTrainer {
   /// The meta-test over `episodes` episodes per task, observer(const Step&) after every step; `rng`
   /// draws the start states and the z samples.
   template <class Observer>
-  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes, Observer&& observer);
+  EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes,
+                            Observer&& observer);
   template <class Observer>
   EvaluationResult evaluate(const std::vector<typename Tasks::Task>& tasks, Index episodes, Observer&& observer) {
     return evaluate(tasks, evaluation_rng_, episodes, std::forward<Observer>(observer));
@@ -266,7 +270,8 @@ class PearlTrainer {
     return {.iteration = iteration_,
             .iterations = config_.iterations,
             .env_steps = env_steps_,
-            .total_env_steps = H * (train * config_.initial_episodes + config_.iterations * config_.tasks_per_iteration * per_task)};
+            .total_env_steps =
+                H * (train * config_.initial_episodes + config_.iterations * config_.tasks_per_iteration * per_task)};
   }
   Index iteration() const noexcept { return iteration_; }
   Index env_steps() const noexcept { return env_steps_; }

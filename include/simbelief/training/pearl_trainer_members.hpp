@@ -113,8 +113,10 @@ void PearlTrainer<Tasks, EncoderNet, Agent>::collect(Index slot, Index episodes,
       const StepResult r = env.step(action);
       const Eigen::VectorXd& next = env.observation();
       const bool terminal = config_.terminal_on_success && r.success;
-      policy_buffers_.task(slot).add(obs.head(obs_dim_), action, r.reward, next.head(obs_dim_), terminal);
-      if (to_encoder_buffer) encoder_buffers_.task(slot).add(obs.head(obs_dim_), action, r.reward, next.head(obs_dim_), terminal);
+      const auto o = obs.head(obs_dim_);
+      const auto o_next = next.head(obs_dim_);
+      policy_buffers_.task(slot).add(o, action, r.reward, o_next, terminal);
+      if (to_encoder_buffer) encoder_buffers_.task(slot).add(o, action, r.reward, o_next, terminal);
       ++env_steps_;
       obs = next;
     }
