@@ -322,10 +322,14 @@ def plot_ood(run_dirs, prefix):
 
 def policy_belief(d):
     """The belief means the policy is conditioned on, and their name."""
-    for name, title in (("mu_mix", "mixture of b_r and b_l"), ("mu_z", "posterior mean of z")):
-        x = d.vec(name)
-        if x is not None:
-            return x, title
+    x = d.vec("mu_mix")
+    if x is not None:
+        latent = d.vec("mu_l")
+        off = latent is not None and not latent.any()
+        return x, "b_r (latent belief off)" if off else "mixture of b_r and b_l"
+    x = d.vec("mu_z")
+    if x is not None:
+        return x, "posterior mean of z (one sample per episode)"
     raise SystemExit("plots.py: %s has no belief columns" % d.path)
 
 
@@ -366,7 +370,7 @@ def plot_tsne_algorithms(dump_paths, prefix, split="eval", perplexity=30.0, max_
         sc = ax.scatter(emb[:, 0], emb[:, 1], c=color, cmap="viridis", s=4)
     if sc is not None:
         fig.colorbar(sc, ax=axes, label="goal angle (rad)")
-    fig.suptitle("t-SNE of the policy's task belief, %s tasks, every step" % split, fontsize=9)
+    fig.suptitle("t-SNE of the policy's task belief, %s tasks, every step" % split, fontsize=9, y=1.04)
     return save(fig, prefix)
 
 
