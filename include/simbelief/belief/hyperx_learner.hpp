@@ -161,9 +161,7 @@ class HyperXLearner : public Base {
         exploration_(validated(std::move(config.exploration), dims)),
         rnd_(rnd_state_dim(dims), 2 * this->latent_dim(), rnd_config(exploration_), rng),
         bonus_rng_(rng()),
-        decoder_(this->vae().decoder()),
-        hyper_state_returns_(exploration_.normaliser_gamma),
-        vae_error_returns_(exploration_.normaliser_gamma) {}
+        decoder_(this->vae().decoder()) {}
 
   // config() stays the base learner's (what acting, export and dumps read).
   const HyperXBonusConfig& exploration() const noexcept { return exploration_; }
@@ -203,11 +201,11 @@ class HyperXLearner : public Base {
     returns_.resize(std::size_t(T));
     if (x.hyper_state_weight > 0) {
       const Matrix<S>& b = hyper_state_bonuses(next_rows, compute);
-      push_returns(b, hyper_state_returns_, hyper_state_normaliser_);
+      push_returns(b, hyper_state_normaliser_);
     }
     if (x.vae_error_weight > 0) {
       const Matrix<S>& b = vae_error_bonuses(this->vae().decoder(), next_rows, rewards, rng, compute);
-      push_returns(b, vae_error_returns_, vae_error_normaliser_);
+      push_returns(b, vae_error_normaliser_);
     }
   }
 
@@ -355,9 +353,11 @@ class HyperXLearner : public Base {
     return rnd_.update(rnd_state(hyper_obs_), hyper_belief_, compute);
   }
 
-  void push_returns(const Matrix<S>& bonus, DiscountedReturnTracker& tracker, RunningMeanStd& normaliser) {
+  // One meta-episode's discounted bonus returns (reset at its end: a fresh stream each time) into
+  // the normaliser.
+  void push_returns(const Matrix<S>& bonus, RunningMeanStd& normaliser) {
     const Index T = bonus.cols();
-    tracker.reset();
+    DiscountedReturnTracker tracker(exploration_.normaliser_gamma);
     for (Index t = 0; t < T; ++t) returns_[std::size_t(t)] = tracker.push(double(bonus(0, t)), t + 1 == T);
     if (T > 0) normaliser.update(returns_.data(), T);
   }
@@ -375,7 +375,6 @@ class HyperXLearner : public Base {
   Rnd rnd_;
   Rng bonus_rng_;
   Decoder decoder_;
-  DiscountedReturnTracker hyper_state_returns_, vae_error_returns_;
   RunningMeanStd hyper_state_normaliser_, vae_error_normaliser_;
   double weight_ = 1.0, rnd_loss_ = 0.0;
   HyperXStats batch_stats_{};

@@ -307,6 +307,8 @@ class PearlTrainer {
   // episode) from the posterior of a fresh encoder-buffer context; the first uses the prior.
   void collect(Index slot, Index episodes, Z schedule, bool to_encoder_buffer, Rng& rng);
   void sample_prior_z(Rng& rng);
+  // The acting belief from the posterior of one task's context (d_c x N), and one z from it.
+  void sample_posterior_z(ConstMatrixRef<S> context, Rng& rng);
   // The context transitions [o; a; r (; o')] of sampled buffer rows, into contexts_ (d_c x rows).
   void assemble_context(const Batch<S>& rows);
   void rl_update(Rng& rng, Stats& stats, const Compute& compute);

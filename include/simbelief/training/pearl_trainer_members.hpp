@@ -86,6 +86,17 @@ void PearlTrainer<Tasks, EncoderNet, Agent>::sample_prior_z(Rng& rng) {
 
 template <TaskDistribution Tasks, Module EncoderNet, MetaTrainerAgent Agent>
   requires std::same_as<typename EncoderNet::Scalar, typename Agent::Scalar>
+void PearlTrainer<Tasks, EncoderNet, Agent>::sample_posterior_z(ConstMatrixRef<S> context, Rng& rng) {
+  encoder_.posterior(context, 1);
+  acting_.mean = encoder_.mean();
+  acting_.variance = encoder_.variance();
+  acting_.z.resize(acting_.mean.rows(), 1);
+  fill_standard_normal(acting_.z, rng);
+  acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
+}
+
+template <TaskDistribution Tasks, Module EncoderNet, MetaTrainerAgent Agent>
+  requires std::same_as<typename EncoderNet::Scalar, typename Agent::Scalar>
 void PearlTrainer<Tasks, EncoderNet, Agent>::assemble_context(const Batch<S>& rows) {
   const Index n = rows.size();
   contexts_.resize(context_dim(), n);
@@ -123,12 +134,7 @@ void PearlTrainer<Tasks, EncoderNet, Agent>::collect(Index slot, Index episodes,
     if (schedule == Z::posterior && encoder_buffers_.task(slot).size() > 0) {
       encoder_buffers_.task(slot).sample(config_.context_batch, rng, context_rows_);
       assemble_context(context_rows_);
-      encoder_.posterior(contexts_, 1);
-      acting_.mean = encoder_.mean();
-      acting_.variance = encoder_.variance();
-      acting_.z.resize(acting_.mean.rows(), 1);
-      fill_standard_normal(acting_.z, rng);
-      acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
+      sample_posterior_z(contexts_, rng);
     } else {
       sample_prior_z(rng);
     }
@@ -243,11 +249,7 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
       // posterior of everything seen in this meta-episode; online, that posterior after every step.
       const bool posterior = finished >= config_.prior_eval_episodes;
       if (posterior && (boundary || config_.online_posterior)) {
-        encoder_.posterior(episode_context_.leftCols(seen), 1);
-        acting_.mean = encoder_.mean();
-        acting_.variance = encoder_.variance();
-        fill_standard_normal(acting_.z, rng);
-        acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
+        sample_posterior_z(episode_context_.leftCols(seen), rng);
       } else if (boundary) {
         sample_prior_z(rng);
       }
