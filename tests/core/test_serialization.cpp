@@ -8,6 +8,8 @@
 #include <simbelief/rl/task_replay.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 
+#include "support/tiny_trainer.hpp"
+
 #include <cstdint>
 #include <cstring>
 #include <sstream>
@@ -82,11 +84,6 @@ TEST_CASE("serialization: round trip, and truncated, renamed or reshaped input i
     CHECK_THROWS_AS(ar("net", victim), sb::SerializationError);
   }
 }
-
-namespace trainer_test {  // tests/training/test_meta_trainer.cpp
-sb::MetaTrainer<sb::PointRobotTasks>::Config tiny_config();
-sb::PointRobotTasks small_tasks(sb::Rng& rng);
-}  // namespace trainer_test
 
 namespace core_test {
 // Writes the given entries under one object entry `name` (an archive of a fake component).
