@@ -33,10 +33,12 @@ add_executable(simbelief_tests
   model/test_latent_dynamics.cpp
   training/test_meta_trainer.cpp
   training/test_pearl_trainer.cpp
+  training/test_rl2_trainer.cpp
   optim/test_adam.cpp
   optim/test_block_adam.cpp
   distributions/test_distributions.cpp
   rl/test_sac.cpp
+  rl/test_recurrent_sac.cpp
   rl/test_task_replay.cpp
   env/test_point_robot.cpp
   env/test_bamdp_wrapper.cpp
@@ -116,6 +118,8 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   set_tests_properties(hyperx PROPERTIES TIMEOUT 600)
   add_test(NAME pearl COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/pearl.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(pearl PROPERTIES TIMEOUT 600)
+  add_test(NAME rl2 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/rl2.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(rl2 PROPERTIES TIMEOUT 600)
   # tools/: every plot rendered from a tiny training with dumps, and a tiny multi-seed sweep.
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)

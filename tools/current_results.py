@@ -30,6 +30,9 @@ POINT_FAST = ("./build/examples/point_robot_sparse --preset fast --seed S --thre
 POINT_BASELINE = ("./build/examples/point_robot_sparse --algorithm A --preset fast --seed S --threads 1 "
                   "--out results/r8_A_fast_sS --ood-radius 1.1 --ood-radius 1.2   # A = hyperx, pearl; S = 1, 2, 3; "
                   "two runs side by side")
+POINT_RL2 = ("./build/examples/point_robot_sparse --algorithm rl2 --preset fast --seed S --threads 1 "
+             "--checkpoint-every 10 --out results/r9_rl2_fast_sS --ood-radius 1.1 --ood-radius 1.2   # S = 1, 2, 3; "
+             "seed 1 beside builds, seeds 2 and 3 side by side")
 POINT_NOFC = ("./build-nofc/examples/point_robot_sparse --preset fast --seed S --threads 2 --ablation A "
               "--out results/zen5_nofc_A_sS --ood-radius 1.1 --ood-radius 1.2   # build: -DSIMBELIEF_FP_CONTRACT_OFF=ON")
 
@@ -44,6 +47,8 @@ CURRENT = [
          metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="00d0436", command=POINT_BASELINE),
     dict(suite="Point-Robot-Sparse", preset="`fast`, PEARL (shared-SAC, matched; round 8)⁴", runs=["r8_pearl_fast_s*"],
          metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="775a006", command=POINT_BASELINE),
+    dict(suite="Point-Robot-Sparse", preset="`fast`, RL² (recurrent SAC, matched; round 9)⁴", runs=["r9_rl2_fast_s*"],
+         metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="RL² commit", command=POINT_RL2),
     dict(suite="Point-Robot-Sparse", preset="`reference`, 20 iterations", runs=["zen5_reference_s73"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe",
          command="./build/examples/point_robot_sparse --preset reference --seed 73 --iterations 20 --eval-every 5 "

@@ -330,6 +330,9 @@ def policy_belief(d):
     x = d.vec("mu_z")
     if x is not None:
         return x, "posterior mean of z (one sample per episode)"
+    x = d.vec("h")
+    if x is not None:
+        return x, "the actor's recurrent state h"
     raise SystemExit("plots.py: %s has no belief columns" % d.path)
 
 

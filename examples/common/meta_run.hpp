@@ -11,6 +11,7 @@
 
 #include <simbelief/presets/hyperx.hpp>
 #include <simbelief/presets/pearl.hpp>
+#include <simbelief/presets/rl2.hpp>
 #include <simbelief/simbelief.hpp>
 #include <simbelief/training/meta_run.hpp>
 #include <simbelief/training/meta_trainer.hpp>
@@ -60,7 +61,7 @@ void describe(V& v, C& c) {
 
 /// The methods an example trains (docs/baselines.md): SimBelief and the baselines built so far.
 inline const std::vector<std::string>& algorithms() {
-  static const std::vector<std::string> known{"simbelief", "varibad", "hyperx", "pearl"};
+  static const std::vector<std::string> known{"simbelief", "varibad", "hyperx", "pearl", "rl2"};
   return known;
 }
 
@@ -70,7 +71,8 @@ inline const std::vector<std::string>& algorithms() {
 inline std::string algorithm_variant(const std::string& algorithm, const std::string& preset) {
   if (algorithm == "simbelief") return "sac";
   // PEARL runs on the library's SAC (twin target critics), not its own SAC-v1 with a V network.
-  const std::string form = algorithm == "pearl" ? "shared-sac" : "sac";
+  // RL² runs recurrent SAC (its own actor and critic RNNs over whole meta-episodes).
+  const std::string form = algorithm == "pearl" ? "shared-sac" : (algorithm == "rl2" ? "recurrent-sac" : "sac");
   return form + (preset == "native" ? "-native" : "-matched");
 }
 
@@ -79,6 +81,7 @@ inline std::string algorithm_title(const std::string& algorithm) {
   if (algorithm == "varibad") return "VariBAD (off-policy)";
   if (algorithm == "hyperx") return "HyperX (off-policy)";
   if (algorithm == "pearl") return "PEARL";
+  if (algorithm == "rl2") return "RL2 (recurrent SAC)";
   return "SimBelief";
 }
 
@@ -113,6 +116,7 @@ struct Example {
   using TrainerConfig = typename Trainer::Config;
   using HyperXTrainer = sb::HyperXTrainer<Tasks>;
   using PearlTrainer = sb::PearlTrainer<Tasks>;
+  using Rl2Trainer = sb::Rl2Trainer<Tasks>;
   using OodSets = std::vector<std::pair<std::string, Tasks>>;
 
   std::string program;      ///< e.g. "point_robot_sparse" (messages, usage)
@@ -129,6 +133,8 @@ struct Example {
   /// What PEARL's configs set for this suite on top of the matched conversion (e.g. the walker's o' in
   /// the context); empty: nothing.
   std::function<void(typename PearlTrainer::Config&)> pearl_suite;
+  /// RL²'s own values for this suite ("--algorithm rl2 --preset native"); empty: none yet.
+  std::function<typename Rl2Trainer::Config()> rl2_native;
   std::function<long(const std::string& preset)> default_eval_every;
   Env env{};                ///< the default environment part
   /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
@@ -208,6 +214,12 @@ typename TrainerT::Config preset_config(const Ex& ex, const std::string& name, c
         sb::presets::pearl<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
     if (ex.pearl_suite) ex.pearl_suite(c);
     return c;
+  } else if constexpr (std::same_as<TrainerT, typename Ex::Rl2Trainer>) {
+    if (name == "native") {
+      if (!ex.rl2_native) throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for rl2 yet");
+      return ex.rl2_native();
+    }
+    return sb::presets::rl2<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
   } else if constexpr (std::same_as<TrainerT, typename Ex::HyperXTrainer>) {
     return sb::presets::hyperx<typename Ex::Tasks>(default_composition_config(ex, name, algorithm),
                                                   ex.hyperx_bonus ? ex.hyperx_bonus() : sb::HyperXBonusConfig{});
@@ -350,6 +362,7 @@ int main(int argc, char** argv, const Ex& ex) {
   }
   if (algorithm == "hyperx") return run_program<typename Ex::HyperXTrainer>(ex, cli);
   if (algorithm == "pearl") return run_program<typename Ex::PearlTrainer>(ex, cli);
+  if (algorithm == "rl2") return run_program<typename Ex::Rl2Trainer>(ex, cli);
   return run_program<typename Ex::Trainer>(ex, cli);
 }
 

@@ -41,7 +41,12 @@
 #include <simbelief/distributions/product_of_gaussians.hpp>
 #include <simbelief/distributions/tanh_gaussian.hpp>
 
+#include <simbelief/rl/recurrent_actor.hpp>
+#include <simbelief/rl/recurrent_critic.hpp>
+#include <simbelief/rl/recurrent_sac.hpp>
+#include <simbelief/rl/recurrent_trunk.hpp>
 #include <simbelief/rl/replay_buffer.hpp>
+#include <simbelief/rl/sequence_replay.hpp>
 #include <simbelief/rl/task_replay.hpp>
 #include <simbelief/rl/sac.hpp>
 #include <simbelief/rl/tanh_gaussian_policy.hpp>
@@ -69,6 +74,7 @@
 #include <simbelief/training/meta_run_export.hpp>
 #include <simbelief/training/meta_trainer.hpp>
 #include <simbelief/training/pearl_trainer.hpp>
+#include <simbelief/training/rl2_trainer.hpp>
 #include <simbelief/training/run_outputs.hpp>
 
 #include <simbelief/export/policy_export.hpp>

@@ -127,6 +127,11 @@ TEST_CASE("every Config's describe() names each of its fields once") {
   check_description<sb::HyperXBonusConfig>("HyperXBonusConfig");
   check_description<sb::PermutationInvariantEncoder<>::Config>("PermutationInvariantEncoder<>::Config");
   check_description<sb::PearlTrainer<sb::PointRobotTasks>::Config>("PearlTrainer<PointRobotTasks>::Config");
+  check_description<sb::RecurrentTrunkConfig>("RecurrentTrunkConfig");
+  check_description<sb::RecurrentActor<sb::MLP, sb::GRU>::Config>("RecurrentActor<MLP, GRU>::Config");
+  check_description<sb::RecurrentCritic<sb::MLP, sb::GRU>::Config>("RecurrentCritic<MLP, GRU>::Config");
+  check_description<sb::RecurrentSAC<sb::MLP, sb::GRU>::Config>("RecurrentSAC<MLP, GRU>::Config");
+  check_description<sb::Rl2Trainer<sb::PointRobotTasks>::Config>("Rl2Trainer<PointRobotTasks>::Config");
 }
 
 TEST_CASE("the field counter counts vectors, strings, enums and nested aggregates as one field each") {

@@ -174,7 +174,10 @@ class BasicGRU {
     carry_.resize(H, B);
     d_prev_.resize(H, B);
     carry_ = dH.middleCols(T * B, B);  // carry_ = total dL/dh_{t+1} at the top of each iteration
-    const Eigen::Map<const Matrix<S>> w_hh_t = w_hh();
+    // W_hh^T once, contiguous: the per-step product then reads it in place instead of packing its
+    // strided rows at every step (the same operands in the same order: the same bits).
+    w_hh_transposed_.resize(H, 3 * H);
+    w_hh_transposed_ = w_hh().transpose();
     for (Index t = T - 1; t >= 0; --t) {
       const Index c = t * B;
       const ConstMatrixRef<S> r = gates_.block(0, c, H, B);
@@ -192,7 +195,7 @@ class BasicGRU {
       d_gi_.block(H, c, H, B).array() =
           carry_.array() * (hp.array() - n.array()) * z.array() * (S(1) - z.array());
       d_gh_.block(0, c, 2 * H, B) = d_gi_.block(0, c, 2 * H, B);  // r and z see x and h alike
-      detail::gemm_accumulate(d_prev_, w_hh_t.transpose(), d_gh_.middleCols(c, B), precision);
+      detail::gemm_accumulate(d_prev_, w_hh_transposed_, d_gh_.middleCols(c, B), precision);
       if (t > 0) {
         carry_.array() = dH.middleCols(c, B).array() + d_prev_.array().rowwise() * mask_.segment(c, B).array();
       }
@@ -295,6 +298,7 @@ class BasicGRU {
   Matrix<S> d_gi_, d_gh_;  // 3H x TB, dL/d(W_ih x + b_ih) and dL/d(W_hh h + b_hh)
   Matrix<S> dx_;           // in x TB
   Matrix<S> carry_, d_prev_;  // H x B
+  Matrix<S> w_hh_transposed_;  // H x 3H
 };
 
 using GRU = BasicGRU<float>;

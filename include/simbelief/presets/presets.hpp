@@ -12,5 +12,6 @@
 #include <simbelief/presets/panda.hpp>
 #include <simbelief/presets/pearl.hpp>
 #include <simbelief/presets/point_robot.hpp>
+#include <simbelief/presets/rl2.hpp>
 #include <simbelief/presets/varibad.hpp>
 #include <simbelief/presets/walker_rand_params.hpp>

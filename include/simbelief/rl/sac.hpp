@@ -49,6 +49,20 @@ inline void keep_maxima(SACStats& max, const SACStats& x) {
   max.finite = max.finite && x.finite;
 }
 
+namespace detail {
+/// The checks every soft actor-critic Config shares (SAC, RecurrentSAC): gamma, tau, alpha, the
+/// target entropy and the clipping value.
+template <class C>
+void require_soft_actor_critic_fields(const C& c, const char* where) {
+  require(c.gamma >= 0 && c.gamma <= 1, where, "gamma", "must be in [0, 1]", c.gamma);
+  require(c.tau > 0 && c.tau <= 1, where, "tau", "must be in (0, 1]", c.tau);
+  require(finite_positive(c.alpha), where, "alpha", "must be finite and > 0", c.alpha);
+  require(!std::isinf(c.target_entropy), where, "target_entropy", "must be finite or NaN (= -|A|)", c.target_entropy);
+  require(c.grad_clip_value >= 0 && std::isfinite(c.grad_clip_value), where, "grad_clip_value",
+          "must be finite and >= 0 (0 = off)", c.grad_clip_value);
+}
+}  // namespace detail
+
 /// Soft Actor-Critic (Haarnoja et al. 2018) as SimBelief uses it (docs/algorithm.md §1.9-1.10, §3.6, §4):
 ///   y = r + (1 - d) gamma (min_i Q'_i(x', a') - alpha log pi(a'|x')),  a' ~ pi(.|x')
 ///   L_Q = mean (Q1(x,a) - y)^2 + mean (Q2(x,a) - y)^2
@@ -298,13 +312,7 @@ class SAC {
     constexpr const char* where = "SAC::Config";
     detail::require(dims.obs > 0, "SAC", "dims.obs", "must be > 0", dims.obs);
     detail::require(dims.act > 0, "SAC", "dims.act", "must be > 0", dims.act);
-    detail::require(c.gamma >= 0 && c.gamma <= 1, where, "gamma", "must be in [0, 1]", c.gamma);
-    detail::require(c.tau > 0 && c.tau <= 1, where, "tau", "must be in (0, 1]", c.tau);
-    detail::require(detail::finite_positive(c.alpha), where, "alpha", "must be finite and > 0", c.alpha);
-    detail::require(!std::isinf(c.target_entropy), where, "target_entropy", "must be finite or NaN (= -|A|)",
-                    c.target_entropy);
-    detail::require(c.grad_clip_value >= 0 && std::isfinite(c.grad_clip_value), where, "grad_clip_value",
-                    "must be finite and >= 0 (0 = off)", c.grad_clip_value);
+    detail::require_soft_actor_critic_fields(c, where);
     return c;
   }
 

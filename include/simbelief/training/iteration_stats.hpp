@@ -9,6 +9,8 @@
 #include <simbelief/core/types.hpp>
 #include <simbelief/rl/sac.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <vector>
 
@@ -21,6 +23,53 @@ struct EvaluationResult {
   std::vector<double> episode_returns;  ///< mean return of episode k = 0..N-1 (the last one also holds any extra episodes of inner envs that end early)
   Index tasks = 0;
 };
+
+/// The bookkeeping every trainer's evaluate() shares: per task, the return of each inner episode,
+/// the meta-episode return and whether the goal held after any step; then the means over the tasks.
+class EvaluationTally {
+ public:
+  EvaluationTally(Index tasks, Index episodes) {
+    result_.tasks = tasks;
+    result_.episode_returns.assign(std::size_t(episodes), 0.0);
+  }
+  void begin_task() {
+    total_ = 0;
+    success_ = false;
+  }
+  /// One step of inner episode `episode` (0-based). An inner env that ends early (e.g. a fall)
+  /// starts extra episodes within the N H steps; their returns go to the last slot.
+  void add_step(Index episode, const StepResult& r) {
+    result_.episode_returns[std::min(std::size_t(episode), result_.episode_returns.size() - 1)] += r.reward;
+    total_ += r.reward;
+    success_ = success_ || r.success;
+  }
+  void end_task() {
+    result_.return_mean += total_;
+    result_.success += success_ ? 1.0 : 0.0;
+  }
+  /// The means over the tasks (an empty list gives zeros).
+  EvaluationResult finish() {
+    const double n = std::max<double>(1.0, double(result_.tasks));
+    result_.return_mean /= n;
+    result_.success /= n;
+    for (double& v : result_.episode_returns) v /= n;
+    return result_;
+  }
+
+ private:
+  EvaluationResult result_;
+  double total_ = 0;
+  bool success_ = false;
+};
+
+/// The tasks of `set` with the given ids, in order (the trainers' task_list).
+template <class Tasks>
+std::vector<typename Tasks::Task> tasks_by_id(const Tasks& set, const std::vector<Index>& ids) {
+  std::vector<typename Tasks::Task> out;
+  out.reserve(ids.size());
+  for (Index i : ids) out.push_back(set.task(i));
+  return out;
+}
 
 /// One step of an evaluation, as passed to an evaluate() observer: the observation the policy acted
 /// on, its deterministic action, the step's result, and the belief the action was conditioned on:
@@ -41,6 +90,20 @@ struct EvaluationStep {
   const BeliefState* belief = nullptr;   ///< the learner's belief the action was chosen from
   const Matrix<S>* agent_input = nullptr;  ///< x, the policy's input (agent_input_dim x 1)
 };
+
+/// The statistics of a part a trainer does not have (PEARL's and RL²'s sequence side, RL²'s
+/// learner side): nothing to report.
+struct NoSequenceStats {
+  bool finite = true;
+};
+inline void accumulate_stats(NoSequenceStats& sum, const NoSequenceStats& x, double) {
+  sum.finite = sum.finite && x.finite;
+}
+inline void keep_maxima(NoSequenceStats& max, const NoSequenceStats& x) { max.finite = max.finite && x.finite; }
+template <class V>
+void describe_metrics(V&, const NoSequenceStats&) {}
+template <class V>
+void describe_metrics(V&, const NoSequenceStats&, const NoSequenceStats&) {}
 
 /// What one iteration did, for an agent whose steps report AgentStats and a learner whose updates
 /// report LearnerStats (RL side) and SequenceStats (sequence side); each models UpdateStatistics.
@@ -95,6 +158,20 @@ void fold_update_stats(BasicIterationStats<AgentStats, LearnerStats, SequenceSta
     keep_maxima(stats.sac_max, stats.sac);
     keep_maxima(stats.latent_max, stats.latent);
   }
+}
+
+/// Closes an iteration without sequence updates (PEARL, RL²): its counters and the times of its
+/// collection (t0 to t1) and RL updates (t1 to t2).
+template <class AgentStats, class LearnerStats, class SequenceStats>
+void close_iteration(BasicIterationStats<AgentStats, LearnerStats, SequenceStats>& stats, Index iteration,
+                     Index env_steps, Index rl_updates, std::chrono::steady_clock::time_point t0,
+                     std::chrono::steady_clock::time_point t1, std::chrono::steady_clock::time_point t2) {
+  stats.rl_updates = rl_updates;
+  stats.iteration = iteration;
+  stats.env_steps = env_steps;
+  stats.collection_seconds = std::chrono::duration<double>(t1 - t0).count();
+  stats.rl_seconds = std::chrono::duration<double>(t2 - t1).count();
+  stats.wall_seconds = std::chrono::duration<double>(t2 - t0).count();
 }
 
 /// The statistics of the default composition (SAC and BisimBeliefLearner).

@@ -246,6 +246,9 @@ class MetaRun {
   void check_export_path() const {
     const std::filesystem::path& file = config_.export_policy;
     if (file.empty()) return;
+    if constexpr (!PolicyExportableTrainer<Trainer>)  // refused before training, not after it
+      throw ConfigError("MetaRun: export_policy: this trainer's policy cannot be exported (write_policy_header "
+                        "needs a float BasicGRU encoder and BasicMLP psi_l and policy networks; docs/export.md)");
     if (std::filesystem::exists(file) && !config_.overwrite)
       throw ConfigError("MetaRun: export_policy file '" + file.string() +
                         "' exists; choose another or pass --overwrite (MetaRunConfig::overwrite)");

@@ -236,9 +236,7 @@ class MetaTrainer {
 
   /// The tasks of `ids` in a task set (e.g. `tasks().eval_tasks()`).
   std::vector<typename Tasks::Task> task_list(const Tasks& set, const std::vector<Index>& ids) const {
-    std::vector<typename Tasks::Task> out;
-    for (Index i : ids) out.push_back(set.task(i));
-    return out;
+    return tasks_by_id(set, ids);
   }
 
   /// The complete training state: networks and targets, optimizer moments and step counts, both

@@ -16,25 +16,18 @@ EvaluationResult MetaTrainer<Tasks, Learner, Agent>::evaluate(const std::vector<
   detail::require(episodes >= 1, "MetaTrainer::evaluate", "episodes", "must be >= 1", episodes);
   BamdpWrapperConfig wrapper = env_.config();
   wrapper.episodes_per_task = episodes;
-  EvaluationResult result;
-  result.tasks = Index(tasks.size());
-  result.episode_returns.assign(std::size_t(episodes), 0.0);
+  EvaluationTally tally(Index(tasks.size()), episodes);
   Step info;
   info.belief = &acting_;
   info.agent_input = &x_;
   for (std::size_t i = 0; i < tasks.size(); ++i) {
     Env env(env_.inner(), wrapper);
     env.set_task(tasks[i]);
-    double total = 0;
-    bool success = false;
+    tally.begin_task();
     info.task = Index(i);
     run_meta_episode(env, rng, Mode::evaluate, [&](Index episode, const StepResult& r, const Eigen::VectorXd& obs,
                                                    const Eigen::VectorXd& action) {
-      // An inner env that ends early (e.g. the walker's fall) starts extra episodes within the
-      // T = N * H steps; their returns go to the last slot.
-      result.episode_returns[std::min(std::size_t(episode), result.episode_returns.size() - 1)] += r.reward;
-      total += r.reward;
-      success = success || r.success;
+      tally.add_step(episode, r);
       info.episode = episode;
       info.step = env.step_in_episode() - 1;
       info.observation = &obs;
@@ -43,14 +36,9 @@ EvaluationResult MetaTrainer<Tasks, Learner, Agent>::evaluate(const std::vector<
       info.result = &r;
       observer(static_cast<const Step&>(info));
     });
-    result.return_mean += total;
-    result.success += success ? 1.0 : 0.0;
+    tally.end_task();
   }
-  const double n = std::max<double>(1.0, double(tasks.size()));
-  result.return_mean /= n;
-  result.success /= n;
-  for (double& v : result.episode_returns) v /= n;
-  return result;
+  return tally.finish();
 }
 
 template <TaskDistribution Tasks, BeliefLearner Learner, MetaTrainerAgent Agent>

@@ -56,17 +56,6 @@ void describe_metrics(V& v, const PearlStats& mean, const PearlStats& max) {
   v("encoder_grad_norm", mean.encoder_grad_norm), v("encoder_grad_norm_max", max.encoder_grad_norm);
 }
 
-/// The statistics of a trainer without sequence updates (nothing to report).
-struct NoSequenceStats {
-  bool finite = true;
-};
-inline void accumulate_stats(NoSequenceStats& sum, const NoSequenceStats& x, double) {
-  sum.finite = sum.finite && x.finite;
-}
-inline void keep_maxima(NoSequenceStats& max, const NoSequenceStats& x) { max.finite = max.finite && x.finite; }
-template <class V>
-void describe_metrics(V&, const NoSequenceStats&) {}
-
 /// KL(N(mean, variance) || N(0, I)) summed over all entries: 0.5 sum (var + mu^2 - 1 - ln var).
 template <class S>
 double kl_to_standard_normal(ConstMatrixRef<S> mean, ConstMatrixRef<S> variance) {
@@ -235,9 +224,7 @@ class PearlTrainer {
   }
 
   std::vector<typename Tasks::Task> task_list(const Tasks& set, const std::vector<Index>& ids) const {
-    std::vector<typename Tasks::Task> out;
-    for (Index i : ids) out.push_back(set.task(i));
-    return out;
+    return tasks_by_id(set, ids);
   }
 
   /// The complete training state (networks, optimizer moments, both buffers of every task, counters

@@ -63,13 +63,7 @@ bool PearlTrainer<Tasks, EncoderNet, Agent>::step(Rng& rng) {
     fold_update_stats(stats, u, config_.rl_updates_per_iteration);
   }
   const auto t2 = std::chrono::steady_clock::now();
-  stats.rl_updates = config_.rl_updates_per_iteration;
-  ++iteration_;
-  stats.iteration = iteration_;
-  stats.env_steps = env_steps_;
-  stats.collection_seconds = std::chrono::duration<double>(t1 - t0).count();
-  stats.rl_seconds = std::chrono::duration<double>(t2 - t1).count();
-  stats.wall_seconds = std::chrono::duration<double>(t2 - t0).count();
+  close_iteration(stats, ++iteration_, env_steps_, config_.rl_updates_per_iteration, t0, t1, t2);
   last_ = stats;
   return iteration_ >= config_.iterations;
 }
@@ -205,9 +199,7 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
   BamdpWrapperConfig wrapper = env_.config();
   wrapper.episodes_per_task = episodes;
   wrapper.fix_inner_boundary = true;  // PEARL's episodes are separate trajectories: act on the new start
-  EvaluationResult result;
-  result.tasks = Index(tasks.size());
-  result.episode_returns.assign(std::size_t(episodes), 0.0);
+  EvaluationTally tally(Index(tasks.size()), episodes);
   Step info;
   info.belief = &acting_;
   info.agent_input = &x_;
@@ -219,8 +211,7 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
     episode_context_.resize(context_dim(), env.episode_length());
     Index seen = 0, finished = 0;
     sample_prior_z(rng);
-    double total = 0;
-    bool success = false;
+    tally.begin_task();
     info.task = Index(i);
     while (!env.done()) {
       policy_input(obs, acting_.z, x_);
@@ -232,9 +223,7 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
       c.segment(obs_dim_, act_dim_) = action.template cast<S>();
       c(obs_dim_ + act_dim_) = S(r.reward);
       if (config_.context_next_obs) c.tail(obs_dim_) = next.head(obs_dim_).template cast<S>();
-      result.episode_returns[std::min(std::size_t(env.episode_index()), result.episode_returns.size() - 1)] += r.reward;
-      total += r.reward;
-      success = success || r.success;
+      tally.add_step(env.episode_index(), r);
       info.episode = env.episode_index();
       info.step = env.step_in_episode() - 1;
       info.observation = &obs;
@@ -255,14 +244,9 @@ EvaluationResult PearlTrainer<Tasks, EncoderNet, Agent>::evaluate(const std::vec
       }
       obs = env.acting_observation();
     }
-    result.return_mean += total;
-    result.success += success ? 1.0 : 0.0;
+    tally.end_task();
   }
-  const double n = std::max<double>(1.0, double(tasks.size()));
-  result.return_mean /= n;
-  result.success /= n;
-  for (double& v : result.episode_returns) v /= n;
-  return result;
+  return tally.finish();
 }
 
 }  // namespace simbelief

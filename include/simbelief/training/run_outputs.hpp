@@ -100,7 +100,8 @@ inline JsonValue evaluation_json(const EvaluationResult& r) {
 /// Per-step trajectories and beliefs of evaluations, as CSV: iteration, split, task id and
 /// parameters, episode, step, state, next state, action, reward, success, then the belief. For an
 /// acting state with b_r and b_l (BisimBeliefLearner) the belief columns are mu_r, logvar_r, mu_l,
-/// logvar_l and the mixture's mean and log-variance (the agent input's last 2K rows).
+/// logvar_l and the mixture's mean and log-variance (the agent input's last 2K rows); for PEARL's
+/// sampled task variable mu_z, var_z and z; for RL²'s recurrent state h_0..h_{H-1}.
 class BeliefDump {
  public:
   /// A task's parameters for the dump: the entries of an Eigen vector task, else none.
@@ -144,6 +145,8 @@ class BeliefDump {
     } else if constexpr (requires { b.mean; b.variance; b.z; }) {  // a sampled task variable (PEARL)
       for (const auto* m : {&b.mean, &b.variance, &b.z})
         for (Index i = 0; i < m->rows(); ++i) num(double((*m)(i, 0)));
+    } else if constexpr (requires { b.hidden; }) {  // a recurrent agent's state (RL²)
+      for (Index i = 0; i < b.hidden.rows(); ++i) num(double(b.hidden(i, 0)));
     }
     rows_ += row + "\n";
   }
@@ -168,6 +171,8 @@ class BeliefDump {
     else if constexpr (requires { b.mean; b.variance; b.z; })
       for (const char* name : {"mu_z", "var_z", "z"})
         for (Index i = 0; i < b.mean.rows(); ++i) h += std::string(",") + name + "_" + std::to_string(i);
+    else if constexpr (requires { b.hidden; })
+      for (Index i = 0; i < b.hidden.rows(); ++i) h += ",h_" + std::to_string(i);
     return h + "\n";
   }
 
