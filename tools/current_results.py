@@ -48,7 +48,7 @@ CURRENT = [
     dict(suite="Point-Robot-Sparse", preset="`fast`, PEARL (shared-SAC, matched; round 8)⁴", runs=["r8_pearl_fast_s*"],
          metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="775a006", command=POINT_BASELINE),
     dict(suite="Point-Robot-Sparse", preset="`fast`, RL² (recurrent SAC, matched; round 9)⁴", runs=["r9_rl2_fast_s*"],
-         metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="RL² commit", command=POINT_RL2),
+         metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="087f8c3", command=POINT_RL2),
     dict(suite="Point-Robot-Sparse", preset="`reference`, 20 iterations", runs=["zen5_reference_s73"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe",
          command="./build/examples/point_robot_sparse --preset reference --seed 73 --iterations 20 --eval-every 5 "
