@@ -202,6 +202,15 @@ TEST_CASE("RL² presets: matched takes SimBelief's budget, heads and encoder wid
   CHECK(n.batch_sequences == 32);
   CHECK(n.agent.actor.trunk.action_embedding == 0);
   CHECK(n.wrapper.episodes_per_task == 2);
+  // pomdp-baselines' cheetah values (also the walker's), as a template on the Config type.
+  const Rl2::Config ch = sb::presets::cheetah_vel_sparse::rl2_native<Rl2::Config>();
+  CHECK(ch.agent.actor.trunk.action_embedding == 16);
+  CHECK(ch.agent.critic.trunk.reward_embedding == 16);
+  CHECK(ch.agent.critic.shortcut_embedding == 16 + 16 + 32);
+  CHECK(ch.agent.actor.policy.net.hidden == std::vector<sb::Index>{128, 128, 128});
+  CHECK(ch.agent.gamma == 0.99);
+  CHECK(ch.rl_updates_per_iteration == 200);
+  CHECK(sb::presets::walker_rand_params::rl2_native<Rl2::Config>().agent.gamma == 0.99);
 }
 
 // RL²'s belief is only what its recurrent critic and actor learn from the RL loss, so it starts

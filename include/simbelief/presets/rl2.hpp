@@ -10,7 +10,8 @@
 ///   hold SimBelief's rows per update (meta_batch x batch_per_task: 9 of 120 steps for the point
 ///   robot's `fast`; pomdp-baselines' 32 would cost 3.6 times as much per update). Not carried over:
 ///   the `fast` presets' late learning-rate decay (RecurrentSAC has none).
-/// - `native`: `point_robot::rl2_native()`, pomdp-baselines' point-robot values on our task set.
+/// - `native`: `point_robot::rl2_native()`, pomdp-baselines' point-robot values on our task set;
+///   `cheetah_vel_sparse::rl2_native<Config>()` its cheetah values (also the walker's).
 /// @code
 /// auto config = simbelief::presets::rl2<simbelief::PointRobotTasks>(simbelief::presets::point_robot::fast());
 /// simbelief::Rl2Trainer<simbelief::PointRobotTasks> trainer(tasks, config, seed);
@@ -80,5 +81,41 @@ inline Rl2Trainer<PointRobotTasks>::Config rl2_native() {
   return c;
 }
 }  // namespace point_robot
+
+namespace cheetah_vel_sparse {
+/// pomdp-baselines' half-cheetah velocity task (configs/meta/cheetah_vel/rnn.yml, written for its
+/// dense reward) on our Cheetah-Vel-Sparse task set (H 200, N 2): embeddings a16 / r16 / o32, GRU
+/// 128, heads [128, 128, 128], lr 3e-4, gamma 0.99, tau 0.005, automatic alpha, 5 random
+/// meta-episodes per train task first (its 500 for 100 tasks), then per iteration 25 meta-episodes
+/// and 200 updates of 32, a buffer of 1e6 steps, 500 iterations. A template on the Config type, as
+/// the suite's other presets (the task types live in the MuJoCo adapter).
+/// @tparam Config Rl2Trainer<CheetahVelSparseTasks>::Config
+template <class Config>
+Config rl2_native() {
+  Config c;  // the trainer's defaults are pomdp-baselines' point-robot values
+  const RecurrentTrunkConfig trunk{.action_embedding = 16, .reward_embedding = 16, .observation_embedding = 32,
+                                   .hidden_dim = 128};
+  c.agent.actor.trunk = trunk;
+  c.agent.actor.shortcut_embedding = 32;
+  c.agent.actor.policy.net = {.hidden = {128, 128, 128}};
+  c.agent.critic.trunk = trunk;
+  c.agent.critic.shortcut_embedding = 64;
+  c.agent.critic.head = {.hidden = {128, 128, 128}};
+  c.agent.gamma = 0.99;
+  c.wrapper.episodes_per_task = 2;
+  c.rl_updates_per_iteration = 200;
+  c.buffer_capacity = 1000000;
+  return c;
+}
+}  // namespace cheetah_vel_sparse
+
+namespace walker_rand_params {
+/// pomdp-baselines has no walker config; as docs/baselines.md recommends, the cheetah's values.
+/// @tparam Config Rl2Trainer<WalkerRandParamsTasks>::Config
+template <class Config>
+Config rl2_native() {
+  return cheetah_vel_sparse::rl2_native<Config>();
+}
+}  // namespace walker_rand_params
 
 }  // namespace simbelief::presets
