@@ -208,8 +208,11 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
   std::vector<std::string> presets;
   for (const auto& p : ex.presets) presets.push_back(p.first);
   std::string native_for;  // the baselines with a native preset here
-  for (const auto& p : ex.native_presets) native_for += (native_for.empty() ? "" : ", ") + p.first;
-  if (!ex.native_presets.empty()) presets.push_back("native");
+  auto add_native = [&native_for](const std::string& name) { native_for += (native_for.empty() ? "" : ", ") + name; };
+  for (const auto& p : ex.native_presets) add_native(p.first);
+  if (ex.pearl_native) add_native("pearl");
+  if (ex.rl2_native) add_native("rl2");
+  if (!native_for.empty()) presets.push_back("native");
   CLI::App app("Trains and evaluates SimBelief, or a baseline, on " + ex.environment + " (docs/workflow.md).", program);
   prepare_app(app);
   value_flag(app, "--algorithm", joined(algorithms(), "|"),
