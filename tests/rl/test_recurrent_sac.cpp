@@ -51,30 +51,26 @@ sb::BasicSequenceReplay<S> filled(std::initializer_list<sb::Index> lengths, sb::
   return buffer;
 }
 
-// Every parameter block of a component, flattened (for FD over all of them at once).
-template <class C>
-Eigen::VectorXd all_parameters(C& c) {
+// Every parameter (or gradient) block of a component, flattened (for FD over all of them at once).
+template <class C, class Block>
+Eigen::VectorXd flattened(C& c, Block block) {
   sb::Index n = 0;
-  for (std::size_t i = 0; i < c.num_parameter_blocks(); ++i) n += c.parameters(i).size();
+  for (std::size_t i = 0; i < c.num_parameter_blocks(); ++i) n += block(c, i).size();
   Eigen::VectorXd v(n);
   n = 0;
   for (std::size_t i = 0; i < c.num_parameter_blocks(); ++i) {
-    v.segment(n, c.parameters(i).size()) = c.parameters(i);
-    n += c.parameters(i).size();
+    v.segment(n, block(c, i).size()) = block(c, i);
+    n += block(c, i).size();
   }
   return v;
 }
 template <class C>
+Eigen::VectorXd all_parameters(C& c) {
+  return flattened(c, [](C& x, std::size_t i) -> auto& { return x.parameters(i); });
+}
+template <class C>
 Eigen::VectorXd all_gradients(C& c) {
-  sb::Index n = 0;
-  for (std::size_t i = 0; i < c.num_parameter_blocks(); ++i) n += c.gradients(i).size();
-  Eigen::VectorXd v(n);
-  n = 0;
-  for (std::size_t i = 0; i < c.num_parameter_blocks(); ++i) {
-    v.segment(n, c.gradients(i).size()) = c.gradients(i);
-    n += c.gradients(i).size();
-  }
-  return v;
+  return flattened(c, [](C& x, std::size_t i) -> auto& { return x.gradients(i); });
 }
 template <class C>
 void set_parameters(C& c, const Eigen::VectorXd& v) {

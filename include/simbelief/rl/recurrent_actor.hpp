@@ -70,6 +70,12 @@ class RecurrentActor {
     return head_.sample_detached(x_, rng, compute);
   }
 
+  /// A fresh reparameterised sample on the inputs of the last sample_sequence(_detached) call,
+  /// cached for backward, without running the trunk again: valid while the parameters are unchanged.
+  const PolicySample<S>& resample_sequence(Rng& rng, const Compute& compute = Compute{}) {
+    return head_.sample(x_, rng, compute);
+  }
+
   /// Accumulates every block's gradients from dL/da (A x LB) and dL/dlog pi (1 x LB) of the last
   /// sample_sequence, through the head, the shortcut and the trunk (BPTT).
   void backward_sequence(ConstMatrixRef<S> d_action, ConstMatrixRef<S> d_log_prob, const Compute& compute = Compute{}) {

@@ -115,7 +115,8 @@ class RecurrentSAC {
     SACStats stats;
     critic_gradients(batch, rng, stats, compute);
     clip_and_step(critic_, critic_optim_);
-    actor_gradients(batch, rng, stats, compute);
+    // The actor is unchanged since the target pass, so its trunk pass serves the actor step too.
+    actor_gradients(batch, rng, stats, compute, ActorPass::reuse_target_pass);
     clip_and_step(actor_, actor_optim_);
     if (config_.auto_entropy) {
       const AlphaLoss a = sequence_alpha_loss(double(log_alpha_[0]), stats.log_prob_mean, target_entropy_);
@@ -149,31 +150,7 @@ class RecurrentSAC {
 
   /// Sets the actor's gradients to dL_pi/dtheta (no step; the critic's gradients are untouched).
   void actor_gradients(const Batch& batch, Rng& rng, SACStats& stats, const Compute& compute = Compute{}) {
-    const Index TB = batch.steps * batch.sequences;
-    const S alpha = current_alpha();
-    const PolicySample<S>& sample = actor_pass(batch, rng, compute);
-    const Matrix<S>& q = critic_.forward(prev_action_, prev_reward_, batch.obs, sample.action, batch.sequences, compute);
-    const double count = std::max(double(batch.mask.sum()), 1.0);
-    dq_.setZero(2, q.cols());
-    double min_q_sum = 0, log_prob_sum = 0;
-    for (Index j = 0; j < TB; ++j) {
-      const S m = batch.mask(0, j), a = q(0, j), b = q(1, j);
-      const S w = m / S(count);
-      min_q_sum += double(m) * double(std::min(a, b));
-      log_prob_sum += double(m) * double(sample.log_prob(0, j));
-      // d/dQ_i of -min(Q1, Q2): the smaller critic (ties split, as torch.min does).
-      dq_(0, j) = a < b ? -w : (a == b ? S(-0.5) * w : S(0));
-      dq_(1, j) = b < a ? -w : (a == b ? S(-0.5) * w : S(0));
-    }
-    const Matrix<S>& d_action = critic_.backward_action(dq_, compute);
-    d_log_prob_.setZero(1, q.cols());
-    d_log_prob_.leftCols(TB) = batch.mask * (alpha / S(count));
-    stats.log_prob_mean = log_prob_sum / count;
-    stats.policy_loss = double(alpha) * stats.log_prob_mean - min_q_sum / count;
-    actor_.zero_grad();
-    actor_.backward_sequence(d_action, d_log_prob_, compute);
-    stats.policy_grad_norm = gradient_norm(actor_);
-    stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
+    actor_gradients(batch, rng, stats, compute, ActorPass::fresh);
   }
 
   /// L_Q without gradients; uses rng exactly as critic_gradients (tests).
@@ -185,16 +162,9 @@ class RecurrentSAC {
   }
   /// L_pi without gradients; uses rng exactly as actor_gradients (tests).
   double actor_loss(const Batch& batch, Rng& rng, const Compute& compute = Compute{}) {
-    const Index TB = batch.steps * batch.sequences;
-    const PolicySample<S>& sample = actor_pass(batch, rng, compute);
+    const PolicySample<S>& sample = actor_pass(batch, rng, compute, ActorPass::fresh);
     const Matrix<S>& q = critic_.forward(prev_action_, prev_reward_, batch.obs, sample.action, batch.sequences, compute);
-    double sum = 0, count = 0;
-    for (Index j = 0; j < TB; ++j) {
-      const double m = double(batch.mask(0, j));
-      sum += m * (double(current_alpha()) * double(sample.log_prob(0, j)) - double(std::min(q(0, j), q(1, j))));
-      count += m;
-    }
-    return sum / std::max(count, 1.0);
+    return policy_loss_terms(batch, sample, q, false).loss(double(current_alpha()));
   }
 
   /// The bootstrap targets y of the last critic pass (1 x TB).
@@ -248,10 +218,57 @@ class RecurrentSAC {
     action_.rightCols(B).setZero();
   }
 
-  // a~_t ~ pi over the whole sequence, reparameterised and cached for backward.
-  const PolicySample<S>& actor_pass(const Batch& batch, Rng& rng, const Compute& compute) {
+  enum class ActorPass { fresh, reuse_target_pass };
+
+  // a~_t ~ pi over the whole sequence, reparameterised and cached for backward; reuse_target_pass
+  // resamples on the trunk pass of the last critic_forward_with_target (same batch, actor unchanged).
+  const PolicySample<S>& actor_pass(const Batch& batch, Rng& rng, const Compute& compute, ActorPass pass) {
+    if (pass == ActorPass::reuse_target_pass) return actor_.resample_sequence(rng, compute);
     prepare_inputs(batch);
     return actor_.sample_sequence(prev_action_, prev_reward_, batch.obs, batch.sequences, rng, compute);
+  }
+
+  // The masked sums of L_pi over the valid steps; with `gradient`, also dL_pi/d[Q1; Q2] into dq_.
+  struct PolicyLossTerms {
+    double min_q_sum = 0, log_prob_sum = 0, count = 1;
+    double log_prob_mean() const { return log_prob_sum / count; }
+    double loss(double alpha) const { return alpha * log_prob_mean() - min_q_sum / count; }
+  };
+  PolicyLossTerms policy_loss_terms(const Batch& batch, const PolicySample<S>& sample, const Matrix<S>& q,
+                                    bool gradient) {
+    const Index TB = batch.steps * batch.sequences;
+    PolicyLossTerms terms;
+    terms.count = std::max(double(batch.mask.sum()), 1.0);
+    if (gradient) dq_.setZero(2, q.cols());
+    for (Index j = 0; j < TB; ++j) {
+      const S m = batch.mask(0, j), a = q(0, j), b = q(1, j);
+      terms.min_q_sum += double(m) * double(std::min(a, b));
+      terms.log_prob_sum += double(m) * double(sample.log_prob(0, j));
+      if (gradient) {
+        // d/dQ_i of -min(Q1, Q2): the smaller critic (ties split, as torch.min does).
+        const S w = m / S(terms.count);
+        dq_(0, j) = a < b ? -w : (a == b ? S(-0.5) * w : S(0));
+        dq_(1, j) = b < a ? -w : (a == b ? S(-0.5) * w : S(0));
+      }
+    }
+    return terms;
+  }
+
+  void actor_gradients(const Batch& batch, Rng& rng, SACStats& stats, const Compute& compute, ActorPass pass) {
+    const Index TB = batch.steps * batch.sequences;
+    const S alpha = current_alpha();
+    const PolicySample<S>& sample = actor_pass(batch, rng, compute, pass);
+    const Matrix<S>& q = critic_.forward(prev_action_, prev_reward_, batch.obs, sample.action, batch.sequences, compute);
+    const PolicyLossTerms terms = policy_loss_terms(batch, sample, q, true);
+    const Matrix<S>& d_action = critic_.backward_action(dq_, compute);
+    d_log_prob_.setZero(1, q.cols());
+    d_log_prob_.leftCols(TB) = batch.mask * (alpha / S(terms.count));
+    stats.log_prob_mean = terms.log_prob_mean();
+    stats.policy_loss = terms.loss(double(alpha));
+    actor_.zero_grad();
+    actor_.backward_sequence(d_action, d_log_prob_, compute);
+    stats.policy_grad_norm = gradient_norm(actor_);
+    stats.finite = stats.finite && std::isfinite(stats.policy_loss) && std::isfinite(stats.policy_grad_norm);
   }
 
   const Matrix<S>& critic_forward_with_target(const Batch& batch, Rng& rng, const Compute& compute) {
