@@ -6,6 +6,7 @@
 //   point_robot_sparse --algorithm hyperx --preset fast --seed 1 --out results/point_hyperx_fast_s1
 //   point_robot_sparse --algorithm pearl --preset fast --seed 1 --out results/point_pearl_fast_s1
 //   point_robot_sparse --algorithm rl2 --preset fast --seed 1 --out results/point_rl2_fast_s1
+//   point_robot_sparse --algorithm metacure --preset fast --seed 1 --out results/point_metacure_fast_s1
 #include "common/meta_run.hpp"
 
 #include <simbelief/presets/point_robot.hpp>
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   ex.native_presets = {{"varibad", sb::presets::point_robot::varibad_native}};  // presets/varibad.hpp
   ex.pearl_native = sb::presets::point_robot::pearl_native;                    // presets/pearl.hpp
   ex.rl2_native = sb::presets::point_robot::rl2_native;                        // presets/rl2.hpp
+  ex.metacure_native = sb::presets::point_robot::metacure_native;              // presets/metacure.hpp
   ex.default_eval_every = [](const std::string& preset) { return preset == "fast" ? 10L : 20L; };
   ex.env_flags = {"--ood-radius"};
   ex.env_usage = "[--ood-radius R]...   (an OOD task set with goals on the semicircle of radius R; repeatable)";

@@ -30,10 +30,12 @@ add_executable(simbelief_tests
   belief/test_bisim_belief_learner.cpp
   belief/test_hyperx_learner.cpp
   belief/test_permutation_invariant_encoder.cpp
+  belief/test_recurrent_belief_encoder.cpp
   model/test_latent_dynamics.cpp
   training/test_meta_trainer.cpp
   training/test_pearl_trainer.cpp
   training/test_rl2_trainer.cpp
+  training/test_metacure_trainer.cpp
   optim/test_adam.cpp
   optim/test_block_adam.cpp
   distributions/test_distributions.cpp
@@ -120,6 +122,8 @@ if(SIMBELIEF_BUILD_EXAMPLES)
   set_tests_properties(pearl PROPERTIES TIMEOUT 600)
   add_test(NAME rl2 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/rl2.sh $<TARGET_FILE:point_robot_sparse>)
   set_tests_properties(rl2 PROPERTIES TIMEOUT 600)
+  add_test(NAME metacure COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/metacure.sh $<TARGET_FILE:point_robot_sparse>)
+  set_tests_properties(metacure PROPERTIES TIMEOUT 600)
   # tools/: every plot rendered from a tiny training with dumps, and a tiny multi-seed sweep.
   add_test(NAME plots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plots.sh $<TARGET_FILE:point_robot_sparse>)
   add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep.sh $<TARGET_FILE:point_robot_sparse>)

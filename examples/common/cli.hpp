@@ -212,6 +212,7 @@ Cli parse_cli(int argc, char** argv, const Ex& ex) {
   for (const auto& p : ex.native_presets) add_native(p.first);
   if (ex.pearl_native) add_native("pearl");
   if (ex.rl2_native) add_native("rl2");
+  if (ex.metacure_native) add_native("metacure");
   if (!native_for.empty()) presets.push_back("native");
   CLI::App app("Trains and evaluates SimBelief, or a baseline, on " + ex.environment + " (docs/workflow.md).", program);
   prepare_app(app);

@@ -10,6 +10,7 @@
 #include "config_json.hpp"
 
 #include <simbelief/presets/hyperx.hpp>
+#include <simbelief/presets/metacure.hpp>
 #include <simbelief/presets/pearl.hpp>
 #include <simbelief/presets/rl2.hpp>
 #include <simbelief/simbelief.hpp>
@@ -61,7 +62,7 @@ void describe(V& v, C& c) {
 
 /// The methods an example trains (docs/baselines.md): SimBelief and the baselines built so far.
 inline const std::vector<std::string>& algorithms() {
-  static const std::vector<std::string> known{"simbelief", "varibad", "hyperx", "pearl", "rl2"};
+  static const std::vector<std::string> known{"simbelief", "varibad", "hyperx", "pearl", "rl2", "metacure"};
   return known;
 }
 
@@ -72,7 +73,11 @@ inline std::string algorithm_variant(const std::string& algorithm, const std::st
   if (algorithm == "simbelief") return "sac";
   // PEARL runs on the library's SAC (twin target critics), not its own SAC-v1 with a V network.
   // RL² runs recurrent SAC (its own actor and critic RNNs over whole meta-episodes).
-  const std::string form = algorithm == "pearl" ? "shared-sac" : (algorithm == "rl2" ? "recurrent-sac" : "sac");
+  // MetaCURE runs two of the library's SACs (exploration and exploitation) with a recurrent encoder.
+  const std::string form = algorithm == "pearl" ? "shared-sac"
+                           : algorithm == "rl2" ? "recurrent-sac"
+                           : algorithm == "metacure" ? "shared-sac-gru"
+                                                     : "sac";
   return form + (preset == "native" ? "-native" : "-matched");
 }
 
@@ -82,6 +87,7 @@ inline std::string algorithm_title(const std::string& algorithm) {
   if (algorithm == "hyperx") return "HyperX (off-policy)";
   if (algorithm == "pearl") return "PEARL";
   if (algorithm == "rl2") return "RL2 (recurrent SAC)";
+  if (algorithm == "metacure") return "MetaCURE";
   return "SimBelief";
 }
 
@@ -117,6 +123,7 @@ struct Example {
   using HyperXTrainer = sb::HyperXTrainer<Tasks>;
   using PearlTrainer = sb::PearlTrainer<Tasks>;
   using Rl2Trainer = sb::Rl2Trainer<Tasks>;
+  using MetacureTrainer = sb::MetacureTrainer<Tasks>;
   using OodSets = std::vector<std::pair<std::string, Tasks>>;
 
   std::string program;      ///< e.g. "point_robot_sparse" (messages, usage)
@@ -135,6 +142,10 @@ struct Example {
   std::function<void(typename PearlTrainer::Config&)> pearl_suite;
   /// RL²'s own values for this suite ("--algorithm rl2 --preset native"); empty: none yet.
   std::function<typename Rl2Trainer::Config()> rl2_native;
+  /// MetaCURE's own values for this suite ("--algorithm metacure --preset native"); empty: none yet.
+  std::function<typename MetacureTrainer::Config()> metacure_native;
+  /// Suite settings applied to MetaCURE's matched presets (e.g. the walker's transition predictors).
+  std::function<void(typename MetacureTrainer::Config&)> metacure_suite;
   std::function<long(const std::string& preset)> default_eval_every;
   Env env{};                ///< the default environment part
   /// Environment flags (e.g. "--ood-radius"), each repeatable; apply(flag, all values, env) sets
@@ -220,6 +231,16 @@ typename TrainerT::Config preset_config(const Ex& ex, const std::string& name, c
       return ex.rl2_native();
     }
     return sb::presets::rl2<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
+  } else if constexpr (std::same_as<TrainerT, typename Ex::MetacureTrainer>) {
+    if (name == "native") {
+      if (!ex.metacure_native)
+        throw ConfigFileError("run.preset: " + ex.environment + " has no native preset for metacure yet");
+      return ex.metacure_native();
+    }
+    typename Ex::MetacureTrainer::Config c =
+        sb::presets::metacure<typename Ex::Tasks>(default_composition_config(ex, name, algorithm));
+    if (ex.metacure_suite) ex.metacure_suite(c);
+    return c;
   } else if constexpr (std::same_as<TrainerT, typename Ex::HyperXTrainer>) {
     return sb::presets::hyperx<typename Ex::Tasks>(default_composition_config(ex, name, algorithm),
                                                   ex.hyperx_bonus ? ex.hyperx_bonus() : sb::HyperXBonusConfig{});
@@ -363,6 +384,7 @@ int main(int argc, char** argv, const Ex& ex) {
   if (algorithm == "hyperx") return run_program<typename Ex::HyperXTrainer>(ex, cli);
   if (algorithm == "pearl") return run_program<typename Ex::PearlTrainer>(ex, cli);
   if (algorithm == "rl2") return run_program<typename Ex::Rl2Trainer>(ex, cli);
+  if (algorithm == "metacure") return run_program<typename Ex::MetacureTrainer>(ex, cli);
   return run_program<typename Ex::Trainer>(ex, cli);
 }
 

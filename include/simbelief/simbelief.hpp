@@ -59,6 +59,7 @@
 #include <simbelief/belief/gaussian_mixture_belief.hpp>
 #include <simbelief/belief/hyperx_learner.hpp>
 #include <simbelief/belief/permutation_invariant_encoder.hpp>
+#include <simbelief/belief/recurrent_belief_encoder.hpp>
 #include <simbelief/belief/reward_decoder.hpp>
 #include <simbelief/belief/vae.hpp>
 
@@ -66,13 +67,16 @@
 
 #include <simbelief/exploration/discounted_return.hpp>
 #include <simbelief/exploration/linear_anneal.hpp>
+#include <simbelief/exploration/information_gain_reward.hpp>
 #include <simbelief/exploration/random_network_distillation.hpp>
+#include <simbelief/exploration/task_aware_predictor.hpp>
 #include <simbelief/exploration/running_mean_std.hpp>
 
 #include <simbelief/training/iteration_stats.hpp>
 #include <simbelief/training/meta_run.hpp>
 #include <simbelief/training/meta_run_export.hpp>
 #include <simbelief/training/meta_trainer.hpp>
+#include <simbelief/training/metacure_trainer.hpp>
 #include <simbelief/training/pearl_trainer.hpp>
 #include <simbelief/training/rl2_trainer.hpp>
 #include <simbelief/training/run_outputs.hpp>

@@ -132,6 +132,9 @@ TEST_CASE("every Config's describe() names each of its fields once") {
   check_description<sb::RecurrentCritic<sb::MLP, sb::GRU>::Config>("RecurrentCritic<MLP, GRU>::Config");
   check_description<sb::RecurrentSAC<sb::MLP, sb::GRU>::Config>("RecurrentSAC<MLP, GRU>::Config");
   check_description<sb::Rl2Trainer<sb::PointRobotTasks>::Config>("Rl2Trainer<PointRobotTasks>::Config");
+  check_description<sb::RecurrentBeliefEncoder<>::Config>("RecurrentBeliefEncoder<>::Config");
+  check_description<sb::TaskAwarePredictor::Config>("TaskAwarePredictor::Config");
+  check_description<sb::MetacureTrainer<sb::PointRobotTasks>::Config>("MetacureTrainer<PointRobotTasks>::Config");
 }
 
 TEST_CASE("the field counter counts vectors, strings, enums and nested aggregates as one field each") {

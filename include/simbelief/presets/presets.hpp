@@ -10,6 +10,7 @@
 #include <simbelief/presets/cheetah_vel_sparse.hpp>
 #include <simbelief/presets/hyperx.hpp>
 #include <simbelief/presets/panda.hpp>
+#include <simbelief/presets/metacure.hpp>
 #include <simbelief/presets/pearl.hpp>
 #include <simbelief/presets/point_robot.hpp>
 #include <simbelief/presets/rl2.hpp>
