@@ -23,6 +23,7 @@ add_executable(simbelief_tests
   nn/test_gru.cpp
   nn/test_norm.cpp
   nn/test_batch_norm_mlp.cpp
+  nn/test_snail_blocks.cpp
   belief/test_context_encoder.cpp
   belief/test_vae.cpp
   belief/test_bisimulation.cpp
@@ -30,7 +31,7 @@ add_executable(simbelief_tests
   belief/test_bisim_belief_learner.cpp
   belief/test_hyperx_learner.cpp
   belief/test_permutation_invariant_encoder.cpp
-  belief/test_recurrent_belief_encoder.cpp
+  belief/test_causal_belief_encoders.cpp
   model/test_latent_dynamics.cpp
   training/test_meta_trainer.cpp
   training/test_pearl_trainer.cpp

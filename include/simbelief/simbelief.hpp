@@ -26,6 +26,8 @@
 #include <simbelief/nn/activation.hpp>
 #include <simbelief/nn/batch_norm.hpp>
 #include <simbelief/nn/batch_norm_mlp.hpp>
+#include <simbelief/nn/causal_attention.hpp>
+#include <simbelief/nn/dense_block.hpp>
 #include <simbelief/nn/gru.hpp>
 #include <simbelief/nn/init.hpp>
 #include <simbelief/nn/layer_norm.hpp>
@@ -60,6 +62,7 @@
 #include <simbelief/belief/hyperx_learner.hpp>
 #include <simbelief/belief/permutation_invariant_encoder.hpp>
 #include <simbelief/belief/recurrent_belief_encoder.hpp>
+#include <simbelief/belief/snail_belief_encoder.hpp>
 #include <simbelief/belief/reward_decoder.hpp>
 #include <simbelief/belief/vae.hpp>
 

@@ -5,6 +5,7 @@
 // exploitation schedule, bit-identical reruns and resume, the presets, and the learning smoke test.
 #include <doctest/doctest.h>
 #include <simbelief/core/serialization.hpp>
+#include <simbelief/belief/snail_belief_encoder.hpp>
 #include <simbelief/presets/metacure.hpp>
 
 #include "env/config_error_check.hpp"
@@ -22,12 +23,13 @@ using Metacure = sb::MetacureTrainer<sb::PointRobotTasks>;
 using MetacureDouble =
     sb::MetacureTrainer<sb::PointRobotTasks,
                         sb::SAC<sb::TanhGaussianPolicy<sb::BasicMLP<double>>, sb::TwinCritic<sb::BasicMLP<double>>>,
-                        sb::GRUd>;
+                        sb::RecurrentBeliefEncoder<sb::GRUd>>;
 
 namespace metacure_test {
 template <class Config>
 Config tiny(Config c) {
-  c.encoder.trunk = {.action_embedding = 4, .reward_embedding = 4, .observation_embedding = 8, .hidden_dim = 16};
+  if constexpr (requires { c.encoder.trunk; })
+    c.encoder.trunk = {.action_embedding = 4, .reward_embedding = 4, .observation_embedding = 8, .hidden_dim = 16};
   c.encoder.latent_dim = 3;
   c.exploitation.policy.net = {.hidden = {32, 32}};
   c.exploitation.critic.net = {.hidden = {32, 32}};
@@ -323,6 +325,44 @@ TEST_CASE("MetaCURE: same seed, same bits on 1 or 2 threads; a checkpoint resume
   const auto eval = a.task_list(tasks, tasks.eval_tasks());
   CHECK(resumed.evaluate(eval, e1).return_mean == a.evaluate(eval, e2).return_mean);
   CHECK(a.last_stats().finite);
+}
+
+TEST_CASE("MetaCURE with the SNAIL encoder: trains, evaluates, reruns bit-identically and resumes") {
+  using Snail = sb::MetacureTrainer<sb::PointRobotTasks, sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>,
+                                    sb::SnailBeliefEncoder<float>>;
+  const auto tasks = small_tasks();
+  auto c = tiny(Snail::Config{});
+  c.encoder = {.embedding = {8, 8}, .dense_blocks = 6, .filters = 4, .attention_dim = 8, .latent_dim = 3};
+  Snail a(tasks, c, 7), b(tasks, c, 7);
+  a.step();
+  b.step();
+  std::stringstream state;
+  {
+    sb::OutputArchive out(state);
+    out("trainer", a);
+  }
+  while (!a.step()) {
+  }
+  Snail resumed(tasks, c, 99);
+  {
+    sb::InputArchive in(state);
+    in("trainer", resumed);
+  }
+  while (!resumed.step()) {
+  }
+  while (!b.step()) {
+  }
+  CHECK(a.last_stats().finite);
+  CHECK(a.last_stats().latent.encoder_grad_norm > 0);
+  sb::Rng e1(3), e2(3), e3(3);
+  const auto eval = a.task_list(tasks, tasks.eval_tasks());
+  const double ra = a.evaluate(eval, e1).return_mean;
+  CHECK(b.evaluate(eval, e2).return_mean == ra);
+  CHECK(resumed.evaluate(eval, e3).return_mean == ra);
+  for (std::size_t k = 0; k < a.encoder().num_parameter_blocks(); ++k) {
+    CHECK(resumed.encoder().parameters(k) == a.encoder().parameters(k));
+    CHECK(b.encoder().parameters(k) == a.encoder().parameters(k));
+  }
 }
 
 TEST_CASE("MetaCURE presets: matched takes SimBelief's budget, agents and encoder widths; native is MetaCURE's") {

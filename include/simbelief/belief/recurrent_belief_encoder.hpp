@@ -129,6 +129,6 @@ class RecurrentBeliefEncoder {
   Matrix<S> step_mean_, step_raw_variance_, step_variance_;
 };
 
-static_assert(ParameterBlocks<RecurrentBeliefEncoder<GRU>>);
+static_assert(CausalBeliefEncoder<RecurrentBeliefEncoder<GRU>>);
 
 }  // namespace simbelief

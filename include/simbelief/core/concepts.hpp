@@ -283,6 +283,33 @@ concept MixtureBelief = HasScalarAndConfig<B> && ParameterBlocks<B> &&
       { b.offset_loss_and_gradients(m, m, m, compute) } -> std::same_as<double>;
     };
 
+/// A causal task encoder over sequences of inputs x_k = (o_k, a_{k-1}, r_{k-1}), e.g.
+/// RecurrentBeliefEncoder or SnailBeliefEncoder (MetaCURE's).
+///
+/// - Constructed from (Dims, Config, Rng&); `latent_dim()` is K.
+/// - `forward(prev_action, prev_reward, obs, B, compute)` over B sequences of L inputs (time-major
+///   columns, k*B + b) sets `mean()` and `variance()` (K x LB): the belief after input k has seen
+///   inputs 0..k only. It caches for `backward(d_mean, d_variance, compute)`, which accumulates the
+///   parameter gradients (ParameterBlocks).
+/// - Acting: `step(prev_action, prev_reward, obs, state, compute)` appends one input per sequence of
+///   `state` (from `initial_state(B)`) and sets `step_mean()`, `step_variance()` (K x B): the beliefs
+///   `forward` gives for the inputs so far.
+template <class E>
+concept CausalBeliefEncoder = HasScalarAndConfig<E> && HasHiddenState<E> && ParameterBlocks<E> && std::copyable<E> &&
+    std::constructible_from<E, Dims, typename E::Config, Rng&> &&
+    requires(E e, const E ce, ConstMatrixRef<typename E::Scalar> m, Index batch, typename E::State& state,
+             const Compute& compute) {
+      e.forward(m, m, m, batch, compute);
+      e.backward(m, m, compute);
+      e.step(m, m, m, state, compute);
+      { ce.initial_state(batch) } -> std::same_as<typename E::State>;
+      { ce.mean() } -> std::same_as<const Matrix<typename E::Scalar>&>;
+      { ce.variance() } -> std::same_as<const Matrix<typename E::Scalar>&>;
+      { ce.step_mean() } -> std::same_as<const Matrix<typename E::Scalar>&>;
+      { ce.step_variance() } -> std::same_as<const Matrix<typename E::Scalar>&>;
+      { ce.latent_dim() } -> std::same_as<Index>;
+    };
+
 /// Statistics a learner reports per update, which the trainer averages and maximises over an
 /// iteration: a `finite` flag (false when any value was NaN or infinite) and two functions found by
 /// argument-dependent lookup, `accumulate_stats(sum, x, weight)` (sum += weight * x, fieldwise, with

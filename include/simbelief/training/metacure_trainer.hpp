@@ -122,14 +122,13 @@ constexpr std::array<EnumName<MetacurePostBelief>, 2> enum_names(MetacurePostBel
 /// mean with one z from the belief after the whole exploration context (the prior if there was none).
 /// @tparam Tasks models TaskDistribution
 /// @tparam Agent models MetaTrainerAgent, e.g. SAC (both agents)
-/// @tparam Rnn models RecurrentModule: the encoder's recurrent net
+/// @tparam Encoder models CausalBeliefEncoder: RecurrentBeliefEncoder (default) or SnailBeliefEncoder
 template <TaskDistribution Tasks, MetaTrainerAgent Agent = SAC<TanhGaussianPolicy<MLP>, TwinCritic<MLP>>,
-          RecurrentModule Rnn = GRU>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
+          CausalBeliefEncoder Encoder = RecurrentBeliefEncoder<GRU>>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
 class MetacureTrainer {
  public:
   using S = typename Agent::Scalar;
-  using Encoder = RecurrentBeliefEncoder<Rnn>;
   using Predictor = BasicTaskAwarePredictor<S>;
   using Env = BamdpWrapper<typename Tasks::Environment>;
   using Stats = BasicIterationStats<typename Agent::Stats, MetacureStats, NoSequenceStats>;
@@ -141,7 +140,7 @@ class MetacureTrainer {
   using Step = EvaluationStep<S, ActingState>;
 
   struct Config {
-    typename Encoder::Config encoder{};       ///< the causal encoder (recurrent form)
+    typename Encoder::Config encoder{};       ///< the causal encoder
     typename Agent::Config exploitation{};    ///< SAC on [o, z]
     typename Agent::Config exploration{};     ///< SAC on [o, mu, var]
     /// The belief-conditioned predictors on [mu, var, o, a] (MetaCURE: [300, 300, 300]).

@@ -7,9 +7,9 @@
 
 namespace simbelief {
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-auto MetacureTrainer<Tasks, Agent, Rnn>::validated(Config c) -> Config {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+auto MetacureTrainer<Tasks, Agent, Encoder>::validated(Config c) -> Config {
   constexpr const char* where = "MetacureTrainer::Config";
   detail::require(c.exploration_episodes >= 1, where, "exploration_episodes", "must be >= 1", c.exploration_episodes);
   detail::require(c.iterations >= 0, where, "iterations", "must be >= 0", c.iterations);
@@ -42,9 +42,9 @@ auto MetacureTrainer<Tasks, Agent, Rnn>::validated(Config c) -> Config {
   return c;
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-bool MetacureTrainer<Tasks, Agent, Rnn>::step(Rng& rng) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+bool MetacureTrainer<Tasks, Agent, Encoder>::step(Rng& rng) {
   if (iteration_ >= config_.iterations) return true;
   const auto t0 = std::chrono::steady_clock::now();
   Stats stats;
@@ -72,9 +72,9 @@ bool MetacureTrainer<Tasks, Agent, Rnn>::step(Rng& rng) {
   return iteration_ >= config_.iterations;
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::sample_prior_z(Rng& rng) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::sample_prior_z(Rng& rng) {
   const Index K = encoder_.latent_dim();
   acting_.mean.setZero(K, 1);
   acting_.variance.setOnes(K, 1);
@@ -82,17 +82,17 @@ void MetacureTrainer<Tasks, Agent, Rnn>::sample_prior_z(Rng& rng) {
   fill_standard_normal(acting_.z, rng);
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::sample_z_from_belief(Rng& rng) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::sample_z_from_belief(Rng& rng) {
   acting_.z.resize(acting_.mean.rows(), 1);
   fill_standard_normal(acting_.z, rng);
   acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::belief_after_sequence(const MaskedSequenceBatch<S>& seq) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::belief_after_sequence(const MaskedSequenceBatch<S>& seq) {
   const Index L = seq.steps;
   hidden_ = encoder_.initial_state(1);
   step_action_.setZero(act_dim_, 1);
@@ -111,9 +111,9 @@ void MetacureTrainer<Tasks, Agent, Rnn>::belief_after_sequence(const MaskedSeque
   acting_.variance = encoder_.step_variance();
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::collect_exploration(Index slot, Rng& rng) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::collect_exploration(Index slot, Rng& rng) {
   Env env(env_.inner(), {.episodes_per_task = config_.exploration_episodes, .fix_inner_boundary = true});
   env.set_task(tasks_.task(tasks_.train_tasks()[std::size_t(slot)]));
   const Index L = sequence_length_;
@@ -157,9 +157,9 @@ void MetacureTrainer<Tasks, Agent, Rnn>::collect_exploration(Index slot, Rng& rn
   encoder_buffers_[std::size_t(slot)].add(seq_obs_, seq_action_, seq_reward_, seq_boundary_);
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::collect_exploitation(Index slot, Index episodes, bool posterior, Rng& rng) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::collect_exploitation(Index slot, Index episodes, bool posterior, Rng& rng) {
   if (episodes == 0) return;
   Env env(env_.inner(), {.episodes_per_task = 1, .fix_inner_boundary = false});
   env.set_task(tasks_.task(tasks_.train_tasks()[std::size_t(slot)]));
@@ -186,9 +186,9 @@ void MetacureTrainer<Tasks, Agent, Rnn>::collect_exploitation(Index slot, Index 
   }
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Rnn>::rl_update(Rng& rng, Stats& stats, const Compute& compute) {
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
+void MetacureTrainer<Tasks, Agent, Encoder>::rl_update(Rng& rng, Stats& stats, const Compute& compute) {
   const Index M = config_.meta_batch, L = sequence_length_, B = L, K = encoder_.latent_dim();
   const Index train_count = Index(tasks_.train_tasks().size());
   update_tasks_.resize(std::size_t(M));
@@ -344,10 +344,10 @@ void MetacureTrainer<Tasks, Agent, Rnn>::rl_update(Rng& rng, Stats& stats, const
   stats.finite = stats.finite && sac.finite && mc.finite;
 }
 
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, RecurrentModule Rnn>
-  requires std::same_as<typename Rnn::Scalar, typename Agent::Scalar>
+template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
+  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
 template <class Observer>
-EvaluationResult MetacureTrainer<Tasks, Agent, Rnn>::evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes,
+EvaluationResult MetacureTrainer<Tasks, Agent, Encoder>::evaluate(const std::vector<typename Tasks::Task>& tasks, Rng& rng, Index episodes,
                                                Observer&& observer) {
   detail::require(episodes >= 1, "MetacureTrainer::evaluate", "episodes", "must be >= 1", episodes);
   BamdpWrapperConfig wrapper = env_.config();
