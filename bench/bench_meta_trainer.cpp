@@ -6,6 +6,7 @@
 #include <simbelief/simbelief.hpp>
 #include <simbelief/presets/point_robot.hpp>
 #include <simbelief/presets/hyperx.hpp>
+#include <simbelief/presets/metacure.hpp>
 #include <simbelief/presets/pearl.hpp>
 #include <simbelief/presets/rl2.hpp>
 #include <simbelief/presets/varibad.hpp>
@@ -142,7 +143,8 @@ BENCHMARK(BM_ReferenceIteration)->Apply(iteration_args)->Iterations(1)->Unit(ben
 
 // One iteration of the point robot's `fast` preset for SimBelief (algorithm 0) and for the baselines
 // on the same preset (the matched forms): VariBAD (1, presets/varibad.hpp), HyperX (2,
-// presets/hyperx.hpp), PEARL (3, presets/pearl.hpp) and RL² (4, presets/rl2.hpp), side by side in one run: seconds per
+// presets/hyperx.hpp), PEARL (3, presets/pearl.hpp), RL² (4, presets/rl2.hpp) and MetaCURE (5,
+// presets/metacure.hpp; 6 with the SNAIL encoder), side by side in one run: seconds per
 // iteration of each at equal sizes, schedule and env steps. Timed just after the initial pool, 2
 // threads.
 template <class T>
@@ -160,6 +162,20 @@ static void BM_FastIteration(benchmark::State& state) {
   Trainer::Config c = sb::presets::point_robot::fast();
   c.iterations = 1000000;
   c.threads = 2;
+  if (state.range(0) == 5) {
+    sb::PointRobotTasks tasks({.num_tasks = 100, .num_train = 80, .num_eval = 20}, rng);
+    sb::MetacureTrainer<sb::PointRobotTasks> trainer(tasks, sb::presets::metacure<sb::PointRobotTasks>(c), rng);
+    time_iterations(state, trainer, rng, "metacure (matched, GRU encoder)");
+    return;
+  }
+  if (state.range(0) == 6) {
+    using Snail = sb::MetacureTrainer<sb::PointRobotTasks, sb::SAC<sb::TanhGaussianPolicy<sb::MLP>, sb::TwinCritic<sb::MLP>>,
+                                      sb::SnailBeliefEncoder<float>>;
+    sb::PointRobotTasks tasks({.num_tasks = 100, .num_train = 80, .num_eval = 20}, rng);
+    Snail trainer(tasks, sb::presets::metacure<sb::PointRobotTasks, Snail>(c), rng);
+    time_iterations(state, trainer, rng, "metacure (matched, SNAIL encoder)");
+    return;
+  }
   if (state.range(0) == 4) {
     sb::PointRobotTasks tasks({.num_tasks = 100, .num_train = 80, .num_eval = 20}, rng);
     sb::Rl2Trainer<sb::PointRobotTasks> trainer(tasks, sb::presets::rl2<sb::PointRobotTasks>(c), rng);
@@ -183,6 +199,6 @@ static void BM_FastIteration(benchmark::State& state) {
   Trainer trainer = make_trainer(c, rng);
   time_iterations(state, trainer, rng, state.range(0) == 1 ? "varibad (matched)" : "simbelief");
 }
-BENCHMARK(BM_FastIteration)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(4)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_FastIteration)->DenseRange(0, 6)->Iterations(3)->Unit(benchmark::kSecond)->UseRealTime();
 
 BENCHMARK_MAIN();

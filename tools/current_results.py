@@ -33,6 +33,9 @@ POINT_BASELINE = ("./build/examples/point_robot_sparse --algorithm A --preset fa
 POINT_RL2 = ("./build/examples/point_robot_sparse --algorithm rl2 --preset fast --seed S --threads 1 "
              "--checkpoint-every 10 --out results/r9_rl2_fast_sS --ood-radius 1.1 --ood-radius 1.2   # S = 1, 2, 3; "
              "seed 1 beside builds, seeds 2 and 3 side by side")
+POINT_METACURE = ("./build/examples/point_robot_sparse --algorithm metacure --preset fast --seed S --threads 1 "
+                  "--checkpoint-every 10 --out results/r10_metacure_fast_sS --ood-radius 1.1 --ood-radius 1.2   "
+                  "# S = 1, 2, 3; one after another, beside builds")
 POINT_NOFC = ("./build-nofc/examples/point_robot_sparse --preset fast --seed S --threads 2 --ablation A "
               "--out results/zen5_nofc_A_sS --ood-radius 1.1 --ood-radius 1.2   # build: -DSIMBELIEF_FP_CONTRACT_OFF=ON")
 
@@ -49,6 +52,9 @@ CURRENT = [
          metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="775a006", command=POINT_BASELINE),
     dict(suite="Point-Robot-Sparse", preset="`fast`, RL² (recurrent SAC, matched; round 9)⁴", runs=["r9_rl2_fast_s*"],
          metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="087f8c3", command=POINT_RL2),
+    dict(suite="Point-Robot-Sparse", preset="`fast`, MetaCURE (shared-SAC, GRU encoder, matched; round 10)⁴",
+         runs=["r10_metacure_fast_s*"], metric="success", machine=ZEN5_SLOW, date="2026-12-25", commit="4622ef1",
+         command=POINT_METACURE),
     dict(suite="Point-Robot-Sparse", preset="`reference`, 20 iterations", runs=["zen5_reference_s73"],
          metric="success", machine=ZEN5_FAST, date="2026-12-24", commit="090dafe",
          command="./build/examples/point_robot_sparse --preset reference --seed 73 --iterations 20 --eval-every 5 "

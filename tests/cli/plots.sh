@@ -24,9 +24,11 @@ done
 head -1 "$dir/pearl_s1/dumps/beliefs_iter000002.csv" | grep -q ",mu_z_0," || { echo "FAIL: PEARL dump without mu_z columns"; exit 1; }
 "$bin" --algorithm rl2 --seed 1 --iterations 2 --eval-every 2 --rl-updates 2 --threads 1 --dump-beliefs \
     --ood-radius 1.2 --out "$dir/rl2_s1" > "$dir/rl2_s1.log"
+"$bin" --algorithm metacure --seed 1 --iterations 2 --eval-every 2 --rl-updates 2 --threads 1 --dump-beliefs \
+    --ood-radius 1.2 --out "$dir/metacure_s1" > "$dir/metacure_s1.log"
 "$py" "$root/tools/plots.py" all "$dir/tiny_s1" "$dir/tiny_s2" --out "$dir/img" --max-points 300
-"$py" "$root/tools/plots.py" ood "$dir/tiny_s1" "$dir/tiny_s2" "$dir/pearl_s1" "$dir/rl2_s1" --out "$dir/img/ood"
-"$py" "$root/tools/plots.py" tsne-algorithms "$dir/tiny_s1" "$dir/pearl_s1" "$dir/rl2_s1/dumps/beliefs_iter000002.csv" \
+"$py" "$root/tools/plots.py" ood "$dir/tiny_s1" "$dir/tiny_s2" "$dir/pearl_s1" "$dir/rl2_s1" "$dir/metacure_s1" --out "$dir/img/ood"
+"$py" "$root/tools/plots.py" tsne-algorithms "$dir/tiny_s1" "$dir/pearl_s1" "$dir/rl2_s1/dumps/beliefs_iter000002.csv" "$dir/metacure_s1" \
     --max-points 300 --out "$dir/img/tsne_algorithms"
 # The OOD split and an explicit dump file work too.
 "$py" "$root/tools/plots.py" correlation "$dir/tiny_s1/dumps/beliefs_iter000002.csv" --split ood-1.2 --out "$dir/img/ood_correlation"

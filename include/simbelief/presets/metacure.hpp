@@ -24,18 +24,23 @@
 
 namespace simbelief::presets {
 
-/// A MetaCURE trainer Config at the budget and sizes of a Config of the default composition.
+/// A MetaCURE trainer Config at the budget and sizes of a Config of the default composition. With
+/// the SNAIL encoder (MetacureTrainer<Tasks, Agent, SnailBeliefEncoder<S>>) only K is taken; SNAIL
+/// keeps MetaCURE's widths.
 /// @tparam Tasks the task family of both trainers
-template <TaskDistribution Tasks>
-typename MetacureTrainer<Tasks>::Config metacure(const typename MetaTrainer<Tasks>::Config& simbelief) {
-  typename MetacureTrainer<Tasks>::Config c;
+/// @tparam Trainer the MetaCURE trainer type (default: the recurrent encoder)
+template <TaskDistribution Tasks, class Trainer = MetacureTrainer<Tasks>>
+typename Trainer::Config metacure(const typename MetaTrainer<Tasks>::Config& simbelief) {
+  typename Trainer::Config c;
   const Index N = simbelief.wrapper.episodes_per_task;
   const auto& encoder = simbelief.learner.vae.encoder;
-  c.encoder.trunk = {.action_embedding = encoder.action_embedding,
-                     .reward_embedding = encoder.reward_embedding,
-                     .observation_embedding = encoder.state_embedding,
-                     .hidden_dim = encoder.hidden_dim};
-  c.encoder.rnn = encoder.net;
+  if constexpr (requires { c.encoder.trunk; c.encoder.rnn; }) {
+    c.encoder.trunk = {.action_embedding = encoder.action_embedding,
+                       .reward_embedding = encoder.reward_embedding,
+                       .observation_embedding = encoder.state_embedding,
+                       .hidden_dim = encoder.hidden_dim};
+    c.encoder.rnn = encoder.net;
+  }
   c.encoder.latent_dim = encoder.latent_dim;
   c.exploitation = simbelief.agent;
   c.exploration = simbelief.agent;
