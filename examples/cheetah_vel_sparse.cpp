@@ -96,6 +96,7 @@ int main(int argc, char** argv) {
                 {"reference", sb::presets::cheetah_vel_sparse::reference<Trainer::Config>}};
   ex.hyperx_bonus = sb::presets::cheetah_vel_sparse::hyperx_bonus;  // presets/hyperx.hpp
   ex.rl2_native = sb::presets::cheetah_vel_sparse::rl2_native<sb::Rl2Trainer<Tasks>::Config>;  // presets/rl2.hpp
+  ex.metacure_native = sb::presets::cheetah_vel_sparse::metacure_native<sb::MetacureTrainer<Tasks>::Config>;  // presets/metacure.hpp
   // The environment defaults follow the preset (the driver's presets hold the trainer part only);
   // a --config file's "tasks" section still overrides them.
   if (preset_named(argc, argv) != "reference") fast_env(ex.env);

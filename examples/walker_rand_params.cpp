@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
                 {"reference", sb::presets::walker_rand_params::reference<Trainer::Config>}};
   ex.hyperx_bonus = sb::presets::walker_rand_params::hyperx_bonus;  // presets/hyperx.hpp
   ex.rl2_native = sb::presets::walker_rand_params::rl2_native<sb::Rl2Trainer<Tasks>::Config>;  // presets/rl2.hpp
+  ex.metacure_native = sb::presets::walker_rand_params::metacure_native<sb::MetacureTrainer<Tasks>::Config>;  // presets/metacure.hpp
+  ex.metacure_suite = sb::presets::walker_rand_params::metacure_suite<sb::MetacureTrainer<Tasks>::Config>;
   // PEARL's walker config (oyster's walker_rand_params.json) puts the next observation in the context.
   ex.pearl_suite = [](sb::PearlTrainer<Tasks>::Config& c) { c.context_next_obs = true; };
   ex.default_eval_every = [](const std::string&) { return 5L; };

@@ -361,6 +361,8 @@ def plot_tsne_algorithms(dump_paths, prefix, split="eval", perplexity=30.0, max_
         angles = {t: goal_angle(d, mask, t) for t in d.tasks(mask)}
         color = np.array([angles[int(t)] for t in d.numeric["task_id"][idx]])
         x, title = policy_belief(d)
+        if "metacure" in dump_label(d):  # the belief follows every exploring step, then holds
+            title = "belief mean (every step exploring, then fixed)"
         x = x[idx]
         ax.set_xticks([])
         ax.set_yticks([])

@@ -5,8 +5,8 @@
 # - metrics.jsonl reports the encoder, the predictors, the intrinsic reward and both critics;
 #   one thread or two: the same digest;
 # - the belief dumps hold the belief and the z acted on (mu, var, z columns);
-# - --preset native holds MetaCURE's values; B other than E H, an ablation and --vae-updates are
-#   refused naming them;
+# - --preset native holds MetaCURE's values; B other than E H, an ablation, --export-policy and
+#   --vae-updates are refused naming them;
 # - a MetaCURE run killed after a checkpoint resumes to the same digest as the whole run.
 # Usage: metacure.sh EXAMPLE_BINARY
 set -euo pipefail
@@ -54,6 +54,9 @@ expect_error "B other than E H is refused" 'batch_per_task must equal the explor
   "$bin" --algorithm metacure --config "$dir/bad_b.json" --iterations 1 --out "$dir/bad_b"
 expect_error "an ablation is refused naming it" 'run.ablation: "latent-off" is an ablation of SimBelief' \
   "$bin" --algorithm metacure --ablation latent-off --dump-config
+expect_error "--export-policy is refused before training" 'this trainer'"'"'s policy cannot be exported' \
+  "$bin" --algorithm metacure --iterations 1 --export-policy "$dir/mc_policy.hpp" --out "$dir/export_refused"
+check "nothing was trained or written" '[ ! -e "$dir/export_refused/eval.csv" ]'
 expect_error "--vae-updates is refused" '--vae-updates: MetaCURE has no VAE' "$bin" --algorithm metacure --vae-updates 3 --dump-config
 "$bin" "${common[@]}" --threads 2 --iterations 4 --out "$dir/whole" > /dev/null
 killed_and_resumed "$bin" "$dir/resumed" "${common[@]}" --threads 2 --iterations 4

@@ -392,6 +392,25 @@ TEST_CASE("MetaCURE presets: matched takes SimBelief's budget, agents and encode
   CHECK(n.post_belief == sb::MetacurePostBelief::shifted);
   CHECK(n.exploration_rollouts == 4);
   CHECK(n.iterations == 3000);
+  // The MuJoCo suites' natives (templates on the Config type; the point robot's Config stands in).
+  const auto cheetah = sb::presets::cheetah_vel_sparse::metacure_native<Metacure::Config>();
+  CHECK(cheetah.encoder.latent_dim == 2);
+  CHECK(cheetah.reward_scale == 10);
+  CHECK(cheetah.exploitation.alpha == doctest::Approx(0.1));
+  CHECK(cheetah.exploration.critic.net.hidden == std::vector<sb::Index>{300, 300, 300});
+  CHECK(cheetah.exploitation.gamma == 0.99);
+  CHECK(cheetah.reward_prediction_scale == 1);
+  CHECK(!cheetah.consider_dynamics);
+  const auto walker = sb::presets::walker_rand_params::metacure_native<Metacure::Config>();
+  CHECK(walker.encoder.latent_dim == 4);
+  CHECK(walker.meta_batch == 10);
+  CHECK(walker.consider_dynamics);
+  CHECK(walker.resample_every == 4);
+  CHECK(walker.task_predictor.form == sb::TaskPredictorForm::one_hot);
+  auto suited = m;
+  sb::presets::walker_rand_params::metacure_suite(suited);
+  CHECK(suited.consider_dynamics);
+  CHECK(suited.task_predictor.form == sb::TaskPredictorForm::one_hot);
 }
 
 TEST_CASE("MetaCURE learns Point-Robot-Sparse above a random policy" * doctest::test_suite("learning")) {

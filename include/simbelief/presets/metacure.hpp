@@ -93,4 +93,79 @@ inline MetacureTrainer<PointRobotTasks>::Config metacure_native() {
 }
 }  // namespace point_robot
 
+namespace cheetah_vel_sparse {
+/// MetaCURE's sparse half-cheetah (configs/cheetah-vel-sparse-metacure.json, the same reward as ours)
+/// on our task set (H 200, N 2), shared-SAC with the recurrent encoder: E = 1, K 2, SAC and
+/// predictors [300, 300, 300] (rlkit init) at 3e-4, gamma 0.99, reward scale 10 (alpha 0.1), no
+/// clipping; per train task 3 exploration meta-episodes and 1 exploitation episode first (its 256
+/// steps), then per iteration 5 tasks of 4 exploration meta-episodes, 1 prior and 1 extra
+/// exploitation episode (256 steps each at H = 64); 1000 updates of 16 tasks x L = 200 rows; KL
+/// weight 1e-3, intrinsic weight 0.2, reward prediction scale 1; 5000 iterations. A template on the
+/// Config type (the task types live in the MuJoCo adapter).
+/// @tparam Config MetacureTrainer<CheetahVelSparseTasks>::Config
+template <class Config>
+Config metacure_native() {
+  Config c;
+  auto& a = c.exploitation;
+  a.policy.net = {.hidden = {300, 300, 300}, .init = InitScheme::rlkit, .last_layer_init = 1e-3};
+  a.critic.net = {.hidden = {300, 300, 300}, .init = InitScheme::rlkit, .last_layer_init = 3e-3};
+  a.policy_optimizer.lr = 3e-4;
+  a.critic_optimizer.lr = 3e-4;
+  a.gamma = 0.99;
+  a.tau = 0.005;
+  a.alpha = 0.1;  // 1 / reward_scale
+  a.grad_clip_value = 0;
+  c.exploration = a;
+  c.reward_scale = 10;
+  c.encoder.latent_dim = 2;
+  c.wrapper.episodes_per_task = 2;
+  c.iterations = 5000;
+  c.initial_exploration_rollouts = 3;
+  c.initial_episodes = 1;
+  c.tasks_per_iteration = 5;
+  c.exploration_rollouts = 4;
+  c.prior_episodes = 1;
+  c.posterior_episodes = 0;
+  c.extra_posterior_episodes = 1;
+  c.reward_prediction_scale = 1;
+  return c;
+}
+}  // namespace cheetah_vel_sparse
+
+namespace walker_rand_params {
+/// MetaCURE's walker (configs/walker-rand-params-metacure.json, whose wrapper's reward is ours) on
+/// our task set (H 200, N 2): the cheetah's networks and SAC values with K 4, meta-batch 10,
+/// transition predictors on (consider_dynamics, scale 1) and the one-hot task predictor [64, 64, 64]
+/// (ExpSACFinSubtract4), the exploration belief refreshed every 4 steps; per train task 3
+/// exploration meta-episodes and 10 prior exploitation episodes first (its 2000 steps), then per
+/// iteration 5 tasks of 6 exploration meta-episodes and 1 prior, 1 posterior and 1 extra episode;
+/// E = 1 (MetaCURE: 3, `exploration_episodes`, with N = 4); 5000 iterations.
+/// @tparam Config MetacureTrainer<WalkerRandParamsTasks>::Config
+template <class Config>
+Config metacure_native() {
+  Config c = cheetah_vel_sparse::metacure_native<Config>();
+  c.encoder.latent_dim = 4;
+  c.meta_batch = 10;
+  c.consider_dynamics = true;
+  c.transition_prediction_scale = 1;
+  c.task_predictor.form = TaskPredictorForm::one_hot;
+  c.task_predictor.net = {.hidden = {64, 64, 64}, .init = InitScheme::rlkit};
+  c.resample_every = 4;
+  c.initial_exploration_rollouts = 3;
+  c.initial_episodes = 10;
+  c.exploration_rollouts = 6;
+  c.prior_episodes = 1;
+  c.posterior_episodes = 1;
+  c.extra_posterior_episodes = 1;
+  return c;
+}
+/// MetaCURE's walker settings on a matched preset: transition predictors and the one-hot task predictor.
+template <class Config>
+void metacure_suite(Config& c) {
+  c.consider_dynamics = true;
+  c.task_predictor.form = TaskPredictorForm::one_hot;
+  c.task_predictor.net = {.hidden = {64, 64, 64}, .init = InitScheme::rlkit};
+}
+}  // namespace walker_rand_params
+
 }  // namespace simbelief::presets

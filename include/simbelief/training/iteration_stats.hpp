@@ -5,8 +5,10 @@
 /// small helpers every trainer shares (folding update statistics, seeding the trainer's streams).
 #pragma once
 #include <simbelief/belief/bisim_belief_learner.hpp>
+#include <simbelief/core/random.hpp>
 #include <simbelief/core/step_result.hpp>
 #include <simbelief/core/types.hpp>
+#include <simbelief/detail/exact_sqrt.hpp>
 #include <simbelief/rl/sac.hpp>
 
 #include <algorithm>
@@ -89,6 +91,26 @@ struct EvaluationStep {
   const StepResult* result = nullptr;
   const BeliefState* belief = nullptr;   ///< the learner's belief the action was chosen from
   const Matrix<S>* agent_input = nullptr;  ///< x, the policy's input (agent_input_dim x 1)
+};
+
+/// The belief an acting agent holds, a diagonal Gaussian, and the sample z it acts on (PEARL's and
+/// MetaCURE's acting state; the belief dumps write all three).
+template <class S>
+struct SampledTaskBelief {
+  Matrix<S> mean, variance, z;  ///< K x 1 each
+  /// The prior N(0, I) and one sample of it.
+  void sample_prior(Index K, Rng& rng) {
+    mean.setZero(K, 1);
+    variance.setOnes(K, 1);
+    z.resize(K, 1);
+    fill_standard_normal(z, rng);
+  }
+  /// A fresh z = mean + sqrt(variance) eps of the belief held.
+  void resample(Rng& rng) {
+    z.resize(mean.rows(), 1);
+    fill_standard_normal(z, rng);
+    z.array() = mean.array() + detail::exact_sqrt(variance.array()) * z.array();
+  }
 };
 
 /// The statistics of a part a trainer does not have (PEARL's and RL²'s sequence side, RL²'s

@@ -134,9 +134,7 @@ class MetacureTrainer {
   using Stats = BasicIterationStats<typename Agent::Stats, MetacureStats, NoSequenceStats>;
   /// The belief while acting: the encoder's belief and the z the exploitation policy acts on (while
   /// exploring, z is the belief's mean).
-  struct ActingState {
-    Matrix<S> mean, variance, z;  ///< K x 1 each
-  };
+  using ActingState = SampledTaskBelief<S>;
   using Step = EvaluationStep<S, ActingState>;
 
   struct Config {
@@ -393,8 +391,6 @@ class MetacureTrainer {
   // `episodes` exploitation episodes into the RL buffer, z from the prior or from a stored
   // exploration meta-episode's final belief (drawn afresh per episode).
   void collect_exploitation(Index slot, Index episodes, bool posterior, Rng& rng);
-  void sample_prior_z(Rng& rng);
-  void sample_z_from_belief(Rng& rng);
   // The belief after the whole stored sequence (the MaskedSequenceBatch of one), into acting_.
   void belief_after_sequence(const MaskedSequenceBatch<S>& seq);
   // Encoder inputs of the sampled sequences (one per update task) into enc_* (time-major).

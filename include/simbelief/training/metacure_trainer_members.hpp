@@ -74,24 +74,6 @@ bool MetacureTrainer<Tasks, Agent, Encoder>::step(Rng& rng) {
 
 template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
   requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Encoder>::sample_prior_z(Rng& rng) {
-  const Index K = encoder_.latent_dim();
-  acting_.mean.setZero(K, 1);
-  acting_.variance.setOnes(K, 1);
-  acting_.z.resize(K, 1);
-  fill_standard_normal(acting_.z, rng);
-}
-
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
-  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
-void MetacureTrainer<Tasks, Agent, Encoder>::sample_z_from_belief(Rng& rng) {
-  acting_.z.resize(acting_.mean.rows(), 1);
-  fill_standard_normal(acting_.z, rng);
-  acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
-}
-
-template <TaskDistribution Tasks, MetaTrainerAgent Agent, CausalBeliefEncoder Encoder>
-  requires std::same_as<typename Encoder::Scalar, typename Agent::Scalar>
 void MetacureTrainer<Tasks, Agent, Encoder>::belief_after_sequence(const MaskedSequenceBatch<S>& seq) {
   const Index L = seq.steps;
   hidden_ = encoder_.initial_state(1);
@@ -168,9 +150,9 @@ void MetacureTrainer<Tasks, Agent, Encoder>::collect_exploitation(Index slot, In
     if (posterior) {
       encoder_buffers_[std::size_t(slot)].sample(1, rng, sequence_);
       belief_after_sequence(sequence_);
-      sample_z_from_belief(rng);
+      acting_.resample(rng);
     } else {
-      sample_prior_z(rng);
+      acting_.sample_prior(encoder_.latent_dim(), rng);
     }
     Eigen::VectorXd obs = env.reset(rng);
     while (!env.done()) {
@@ -368,7 +350,7 @@ EvaluationResult MetacureTrainer<Tasks, Agent, Encoder>::evaluate(const std::vec
     step_reward_.setZero(1, 1);
     bool exploring = exploring_episodes > 0;
     Index finished = 0;
-    if (!exploring) sample_prior_z(rng);
+    if (!exploring) acting_.sample_prior(encoder_.latent_dim(), rng);
     tally.begin_task();
     info.task = Index(i);
     while (!env.done()) {
@@ -406,7 +388,7 @@ EvaluationResult MetacureTrainer<Tasks, Agent, Encoder>::evaluate(const std::vec
           encoder_.step(step_action_, step_reward_, step_obs_, hidden_);
           acting_.mean = encoder_.step_mean();
           acting_.variance = encoder_.step_variance();
-          sample_z_from_belief(rng);
+          acting_.resample(rng);
           exploring = false;
         } else if (boundary) {
           step_action_.setZero();

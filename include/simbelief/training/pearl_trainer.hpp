@@ -102,9 +102,7 @@ class PearlTrainer {
   using Env = BamdpWrapper<typename Tasks::Environment>;
   using Stats = BasicIterationStats<typename Agent::Stats, PearlStats, NoSequenceStats>;
   /// The belief while acting: the posterior (or prior) and the z the policy is conditioned on.
-  struct ActingState {
-    Matrix<S> mean, variance, z;  ///< K x 1 each
-  };
+  using ActingState = SampledTaskBelief<S>;
   using Step = EvaluationStep<S, ActingState>;
 
   struct Config {
@@ -293,7 +291,7 @@ class PearlTrainer {
   // Collects `episodes` inner episodes of train slot `slot` with z from the prior or (after each
   // episode) from the posterior of a fresh encoder-buffer context; the first uses the prior.
   void collect(Index slot, Index episodes, Z schedule, bool to_encoder_buffer, Rng& rng);
-  void sample_prior_z(Rng& rng);
+  void sample_prior_z(Rng& rng) { acting_.sample_prior(encoder_.latent_dim(), rng); }
   // The acting belief from the posterior of one task's context (d_c x N), and one z from it.
   void sample_posterior_z(ConstMatrixRef<S> context, Rng& rng);
   // The context transitions [o; a; r (; o')] of sampled buffer rows, into contexts_ (d_c x rows).

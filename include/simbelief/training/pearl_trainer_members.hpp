@@ -70,23 +70,11 @@ bool PearlTrainer<Tasks, EncoderNet, Agent>::step(Rng& rng) {
 
 template <TaskDistribution Tasks, Module EncoderNet, MetaTrainerAgent Agent>
   requires std::same_as<typename EncoderNet::Scalar, typename Agent::Scalar>
-void PearlTrainer<Tasks, EncoderNet, Agent>::sample_prior_z(Rng& rng) {
-  const Index K = encoder_.latent_dim();
-  acting_.mean.setZero(K, 1);
-  acting_.variance.setOnes(K, 1);
-  acting_.z.resize(K, 1);
-  fill_standard_normal(acting_.z, rng);
-}
-
-template <TaskDistribution Tasks, Module EncoderNet, MetaTrainerAgent Agent>
-  requires std::same_as<typename EncoderNet::Scalar, typename Agent::Scalar>
 void PearlTrainer<Tasks, EncoderNet, Agent>::sample_posterior_z(ConstMatrixRef<S> context, Rng& rng) {
   encoder_.posterior(context, 1);
   acting_.mean = encoder_.mean();
   acting_.variance = encoder_.variance();
-  acting_.z.resize(acting_.mean.rows(), 1);
-  fill_standard_normal(acting_.z, rng);
-  acting_.z.array() = acting_.mean.array() + detail::exact_sqrt(acting_.variance.array()) * acting_.z.array();
+  acting_.resample(rng);
 }
 
 template <TaskDistribution Tasks, Module EncoderNet, MetaTrainerAgent Agent>
