@@ -27,14 +27,12 @@ struct Inputs {
 Inputs random_inputs(sb::Index L, sb::Index B) {
   return {Eigen::MatrixXd::Random(2, L * B), Eigen::MatrixXd::Random(1, L * B), Eigen::MatrixXd::Random(3, L * B)};
 }
-}  // namespace
-
-TEST_CASE("RecurrentBeliefEncoder: the gradient of every block through softplus, the head and BPTT (central differences)") {
-  sb::Rng rng(3);
-  Encoder enc({.obs = 3, .act = 2}, small(), rng);
-  const sb::Index L = 4, B = 2;
+// Every block's gradient of L = sum w_mean . mean + w_var . variance over B = 2 sequences of 5 inputs.
+template <class E>
+void check_every_block_gradient(E& enc, double step) {
+  const sb::Index L = 5, B = 2, K = enc.latent_dim();
   const Inputs in = random_inputs(L, B);
-  const Eigen::MatrixXd w_mean = Eigen::MatrixXd::Random(2, L * B), w_var = Eigen::MatrixXd::Random(2, L * B);
+  const Eigen::MatrixXd w_mean = Eigen::MatrixXd::Random(K, L * B), w_var = Eigen::MatrixXd::Random(K, L * B);
   auto loss = [&] {
     enc.forward(in.prev_action, in.prev_reward, in.obs, B);
     return (w_mean.array() * enc.mean().array()).sum() + (w_var.array() * enc.variance().array()).sum();
@@ -42,46 +40,44 @@ TEST_CASE("RecurrentBeliefEncoder: the gradient of every block through softplus,
   loss();
   enc.zero_grad();
   enc.backward(w_mean, w_var);
-  REQUIRE(enc.num_parameter_blocks() == 5);  // three embeddings, the GRU, the head
   for (std::size_t b = 0; b < enc.num_parameter_blocks(); ++b) {
     const Eigen::VectorXd analytic = enc.gradients(b);
-    const auto r = sb::test::check_gradient(loss, enc.parameters(b), analytic);
-    CHECK_MESSAGE(r.relative_error < 1e-6, "block ", b);
+    CHECK_MESSAGE(sb::test::check_gradient(loss, enc.parameters(b), analytic, step).relative_error < 1e-6, "block ", b);
     CHECK(analytic.norm() > 0);
   }
   CHECK((enc.variance().array() > 0).all());
 }
 
-TEST_CASE("RecurrentBeliefEncoder: the belief after input k sees inputs 0..k only; step() gives the sequence pass's beliefs") {
-  sb::Rng rng(5);
-  Encoder enc({.obs = 3, .act = 2}, small(), rng);
+// Acting one input per step equals the sequence pass; changing input 3 of sequence 0 changes its
+// beliefs from 3 on, nothing before and nothing of sequence 1; a checkpoint restores every block
+// into an encoder built from another seed. `make(rng)` builds the encoder.
+template <class Make>
+void check_causal_acting_checkpoint(Make&& make) {
+  sb::Rng rng(5), other(99);
+  auto enc = make(rng);
   const sb::Index L = 5, B = 2;
   Inputs in = random_inputs(L, B);
   enc.forward(in.prev_action, in.prev_reward, in.obs, B);
   const Eigen::MatrixXd mean = enc.mean(), var = enc.variance();
-  // Acting, sequence 1 alone, one input per step.
-  auto state = enc.initial_state(1);
+  auto state = enc.initial_state(B);
   for (sb::Index k = 0; k < L; ++k) {
-    const sb::Index c = k * B + 1;
-    enc.step(in.prev_action.col(c), in.prev_reward.col(c), in.obs.col(c), state);
-    CHECK((enc.step_mean() - mean.col(c)).norm() < 1e-12);
-    CHECK((enc.step_variance() - var.col(c)).norm() < 1e-12);
+    enc.step(in.prev_action.middleCols(k * B, B), in.prev_reward.middleCols(k * B, B), in.obs.middleCols(k * B, B),
+             state);
+    CHECK((enc.step_mean() - mean.middleCols(k * B, B)).norm() < 1e-12);
+    CHECK((enc.step_variance() - var.middleCols(k * B, B)).norm() < 1e-12);
   }
-  // Changing input 3 of sequence 0 changes its beliefs from 3 on, nothing before, nothing of sequence 1.
   in.obs.col(3 * B) << 5, -5, 5;
   enc.forward(in.prev_action, in.prev_reward, in.obs, B);
   for (sb::Index k = 0; k < L; ++k) {
     CHECK((enc.mean().col(k * B) == mean.col(k * B)) == (k < 3));
     CHECK(enc.mean().col(k * B + 1) == mean.col(k * B + 1));
   }
-  // Checkpoints hold every block.
   std::stringstream s;
   {
     sb::OutputArchive out(s);
     out("encoder", enc);
   }
-  sb::Rng other(99);
-  Encoder restored({.obs = 3, .act = 2}, small(), other);
+  auto restored = make(other);
   {
     sb::InputArchive ar(s);
     ar("encoder", restored);
@@ -90,10 +86,20 @@ TEST_CASE("RecurrentBeliefEncoder: the belief after input k sees inputs 0..k onl
   CHECK(restored.mean() == enc.mean());
 }
 
-namespace {
 using Snail = sb::SnailBeliefEncoder<double>;
 Snail::Config small_snail() { return {.embedding = {4, 4}, .dense_blocks = 2, .filters = 3, .attention_dim = 4, .latent_dim = 2}; }
 }  // namespace
+
+TEST_CASE("RecurrentBeliefEncoder: the gradient of every block through softplus, the head and BPTT (central differences)") {
+  sb::Rng rng(3);
+  Encoder enc({.obs = 3, .act = 2}, small(), rng);
+  REQUIRE(enc.num_parameter_blocks() == 5);  // three embeddings, the GRU, the head
+  check_every_block_gradient(enc, 1e-6);
+}
+
+TEST_CASE("RecurrentBeliefEncoder: causal; step() gives the sequence pass's beliefs; checkpoints") {
+  check_causal_acting_checkpoint([](sb::Rng& rng) { return Encoder({.obs = 3, .act = 2}, small(), rng); });
+}
 
 TEST_CASE("SnailBeliefEncoder: MetaCURE's widths; the gradient of every block (central differences)") {
   sb::Rng rng(7);
@@ -101,56 +107,12 @@ TEST_CASE("SnailBeliefEncoder: MetaCURE's widths; the gradient of every block (c
   CHECK(metacure.feature_dim() == 64 + 2 * (6 * 16 + 32));  // 64 -> 160 -> 192 -> 288 -> 320
   CHECK(metacure.num_parameter_blocks() == 1 + 12 + 6 + 1);
   Snail enc({.obs = 3, .act = 2}, small_snail(), rng);
-  const sb::Index L = 5, B = 2;
-  const Inputs in = random_inputs(L, B);
-  const Eigen::MatrixXd w_mean = Eigen::MatrixXd::Random(2, L * B), w_var = Eigen::MatrixXd::Random(2, L * B);
-  auto loss = [&] {
-    enc.forward(in.prev_action, in.prev_reward, in.obs, B);
-    return (w_mean.array() * enc.mean().array()).sum() + (w_var.array() * enc.variance().array()).sum();
-  };
-  loss();
-  enc.zero_grad();
-  enc.backward(w_mean, w_var);
   REQUIRE(enc.num_parameter_blocks() == 1 + 4 + 6 + 1);
   // Near-uniform attention at initialisation gives query and key gradients of about 1e-4, where a
   // step of 1e-6 is dominated by rounding: a step of 1e-4 (truncation error O(h^2)).
-  for (std::size_t b = 0; b < enc.num_parameter_blocks(); ++b) {
-    const Eigen::VectorXd analytic = enc.gradients(b);
-    CHECK_MESSAGE(sb::test::check_gradient(loss, enc.parameters(b), analytic, 1e-4).relative_error < 1e-6, "block ", b);
-    CHECK(analytic.norm() > 0);
-  }
+  check_every_block_gradient(enc, 1e-4);
 }
 
-TEST_CASE("SnailBeliefEncoder: causal; step() over the inputs so far gives the sequence pass's beliefs") {
-  sb::Rng rng(8);
-  Snail enc({.obs = 3, .act = 2}, small_snail(), rng);
-  const sb::Index L = 5, B = 2;
-  Inputs in = random_inputs(L, B);
-  enc.forward(in.prev_action, in.prev_reward, in.obs, B);
-  const Eigen::MatrixXd mean = enc.mean(), var = enc.variance();
-  auto state = enc.initial_state(B);
-  for (sb::Index k = 0; k < L; ++k) {
-    enc.step(in.prev_action.middleCols(k * B, B), in.prev_reward.middleCols(k * B, B), in.obs.middleCols(k * B, B), state);
-    CHECK((enc.step_mean() - mean.middleCols(k * B, B)).norm() < 1e-12);
-    CHECK((enc.step_variance() - var.middleCols(k * B, B)).norm() < 1e-12);
-  }
-  in.obs.col(3 * B) << 5, -5, 5;
-  enc.forward(in.prev_action, in.prev_reward, in.obs, B);
-  for (sb::Index k = 0; k < L; ++k) {
-    CHECK(((enc.mean().col(k * B) - mean.col(k * B)).norm() == 0) == (k < 3));
-    CHECK(enc.mean().col(k * B + 1) == mean.col(k * B + 1));
-  }
-  std::stringstream s;
-  {
-    sb::OutputArchive out(s);
-    out("encoder", enc);
-  }
-  sb::Rng other(99);
-  Snail restored({.obs = 3, .act = 2}, small_snail(), other);
-  {
-    sb::InputArchive ar(s);
-    ar("encoder", restored);
-  }
-  restored.forward(in.prev_action, in.prev_reward, in.obs, B);
-  CHECK(restored.mean() == enc.mean());
+TEST_CASE("SnailBeliefEncoder: causal; step() over the inputs so far gives the sequence pass's beliefs; checkpoints") {
+  check_causal_acting_checkpoint([](sb::Rng& rng) { return Snail({.obs = 3, .act = 2}, small_snail(), rng); });
 }
