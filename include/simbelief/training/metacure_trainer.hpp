@@ -393,8 +393,27 @@ class MetacureTrainer {
   void collect_exploitation(Index slot, Index episodes, bool posterior, Rng& rng);
   // The belief after the whole stored sequence (the MaskedSequenceBatch of one), into acting_.
   void belief_after_sequence(const MaskedSequenceBatch<S>& seq);
-  // Encoder inputs of the sampled sequences (one per update task) into enc_* (time-major).
-  void assemble_encoder_inputs();
+  // The (a, r) part of encoder input k of a stored sequence: step k - 1's, or 0 where input k
+  // starts an inner episode (k = 0, or the boundary flag after step k - 1).
+  template <class ActionColumn>
+  static void previous_step(const MaskedSequenceBatch<S>& seq, Index k, ActionColumn&& action, S& reward) {
+    const bool starts_episode = k == 0 || seq.terminal(0, k - 1) != S(0);
+    if (starts_episode) {
+      action.setZero();
+      reward = S(0);
+    } else {
+      action = seq.action.col(k - 1);
+      reward = seq.reward(0, k - 1);
+    }
+  }
+  // f(row, step) for every RL row m B + n of an update and the encoder step n M + m it is paired
+  // with (task m's belief n; B = L rows per task, M tasks).
+  template <class F>
+  void for_each_pair(F&& f) const {
+    const Index M = config_.meta_batch, B = sequence_length_;
+    for (Index m = 0; m < M; ++m)
+      for (Index n = 0; n < B; ++n) f(m * B + n, n * M + m);
+  }
   void rl_update(Rng& rng, Stats& stats, const Compute& compute);
   // x = [o; b] of one observation (policy input).
   void policy_input(const Eigen::VectorXd& obs, const Matrix<S>& b1, const Matrix<S>* b2, Matrix<S>& x) const {

@@ -80,13 +80,7 @@ void MetacureTrainer<Tasks, Agent, Encoder>::belief_after_sequence(const MaskedS
   step_action_.setZero(act_dim_, 1);
   step_reward_.setZero(1, 1);
   for (Index k = 0; k <= L; ++k) {
-    if (k > 0 && seq.terminal(0, k - 1) == S(0)) {  // else input k starts an inner episode: (a, r) = 0
-      step_action_ = seq.action.col(k - 1);
-      step_reward_(0, 0) = seq.reward(0, k - 1);
-    } else {
-      step_action_.setZero();
-      step_reward_.setZero();
-    }
+    previous_step(seq, k, step_action_.col(0), step_reward_(0, 0));
     encoder_.step(step_action_, step_reward_, seq.obs.col(k), hidden_);
   }
   acting_.mean = encoder_.step_mean();
@@ -185,13 +179,7 @@ void MetacureTrainer<Tasks, Agent, Encoder>::rl_update(Rng& rng, Stats& stats, c
     for (Index k = 0; k <= L; ++k) {
       const Index c = k * M + m;
       enc_obs_.col(c) = sequence_.obs.col(k);
-      if (k > 0 && sequence_.terminal(0, k - 1) == S(0)) {
-        enc_prev_action_.col(c) = sequence_.action.col(k - 1);
-        enc_prev_reward_(0, c) = sequence_.reward(0, k - 1);
-      } else {
-        enc_prev_action_.col(c).setZero();
-        enc_prev_reward_(0, c) = S(0);
-      }
+      previous_step(sequence_, k, enc_prev_action_.col(c), enc_prev_reward_(0, c));
     }
   }
   encoder_.zero_grad();
@@ -211,14 +199,12 @@ void MetacureTrainer<Tasks, Agent, Encoder>::rl_update(Rng& rng, Stats& stats, c
   agent_batch_.obs.topRows(obs_dim_) = rows_.obs;
   agent_batch_.next_obs.topRows(obs_dim_) = rows_.next_obs;
   predictor_in_.resize(2 * K + obs_dim_ + act_dim_, M * B);
-  for (Index m = 0; m < M; ++m)
-    for (Index n = 0; n < B; ++n) {
-      const Index row = m * B + n, step = n * M + m;
-      agent_batch_.obs.col(row).tail(K) = z_.col(step);
-      agent_batch_.next_obs.col(row).tail(K) = z_.col(step);
-      predictor_in_.col(row).head(K) = pre_mean_.col(step);
-      predictor_in_.col(row).segment(K, K) = pre_variance_.col(step);
-    }
+  for_each_pair([&](Index row, Index step) {
+    agent_batch_.obs.col(row).tail(K) = z_.col(step);
+    agent_batch_.next_obs.col(row).tail(K) = z_.col(step);
+    predictor_in_.col(row).head(K) = pre_mean_.col(step);
+    predictor_in_.col(row).segment(K, K) = pre_variance_.col(step);
+  });
   predictor_in_.middleRows(2 * K, obs_dim_) = rows_.obs;
   predictor_in_.bottomRows(act_dim_) = rows_.action;
   agent_batch_.action = rows_.action;
@@ -235,16 +221,14 @@ void MetacureTrainer<Tasks, Agent, Encoder>::rl_update(Rng& rng, Stats& stats, c
   const S w = S(config_.kl_weight), scale = S(config_.reward_scale * config_.reward_scale);
   d_mean_.setZero(K, (L + 1) * M);
   d_variance_.setZero(K, (L + 1) * M);
-  for (Index m = 0; m < M; ++m)
-    for (Index n = 0; n < B; ++n) {
-      const Index row = m * B + n, step = n * M + m;
-      const auto dz = d_x_q.col(row).segment(obs_dim_, K);
-      d_mean_.col(step) = scale * dz + w * d_kl_mean_.col(step);
-      d_variance_.col(step) = (scale * dz.array() * eps_.col(step).array() /
-                               (S(2) * detail::exact_sqrt(pre_variance_.col(step).array())))
-                                  .matrix() +
-                              w * d_kl_variance_.col(step);
-    }
+  for_each_pair([&](Index row, Index step) {
+    const auto dz = d_x_q.col(row).segment(obs_dim_, K);
+    d_mean_.col(step) = scale * dz + w * d_kl_mean_.col(step);
+    d_variance_.col(step) =
+        (scale * dz.array() * eps_.col(step).array() / (S(2) * detail::exact_sqrt(pre_variance_.col(step).array())))
+            .matrix() +
+        w * d_kl_variance_.col(step);
+  });
   encoder_.backward(d_mean_, d_variance_, compute);
   mc.encoder_grad_norm = encoder_optim_.step(encoder_);
   exploitation_.update_actor(agent_batch_.obs, rng, sac, false, compute);
@@ -303,14 +287,12 @@ void MetacureTrainer<Tasks, Agent, Encoder>::rl_update(Rng& rng, Stats& stats, c
   exploration_batch_.resize(obs_dim_ + 2 * K, act_dim_, M * B);
   exploration_batch_.obs.topRows(obs_dim_) = rows_.obs;
   exploration_batch_.next_obs.topRows(obs_dim_) = rows_.next_obs;
-  for (Index m = 0; m < M; ++m)
-    for (Index n = 0; n < B; ++n) {
-      const Index row = m * B + n, step = n * M + m;
-      exploration_batch_.obs.col(row).segment(obs_dim_, K) = pre_mean_.col(step);
-      exploration_batch_.obs.col(row).tail(K) = pre_variance_.col(step);
-      exploration_batch_.next_obs.col(row).segment(obs_dim_, K) = post_mean_.col(step);
-      exploration_batch_.next_obs.col(row).tail(K) = post_variance_.col(step);
-    }
+  for_each_pair([&](Index row, Index step) {
+    exploration_batch_.obs.col(row).segment(obs_dim_, K) = pre_mean_.col(step);
+    exploration_batch_.obs.col(row).tail(K) = pre_variance_.col(step);
+    exploration_batch_.next_obs.col(row).segment(obs_dim_, K) = post_mean_.col(step);
+    exploration_batch_.next_obs.col(row).tail(K) = post_variance_.col(step);
+  });
   exploration_batch_.action = rows_.action;
   exploration_batch_.reward = rows_.reward + S(config_.intrinsic_weight) * intrinsic_;
   exploration_batch_.terminal = rows_.terminal;
